@@ -1,0 +1,75 @@
+"""Frequency sweeps: SPICE's ``.ac`` frequency points and swept node voltages."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .circuit import Circuit, canonical_node
+from .errors import NetlistError
+from .mna import MnaSystem
+
+SPACINGS = ("lin", "dec", "oct")
+# ngspice accepts a point past fstop while it is within this relative tolerance (CKTreltol).
+_SPICE_RELTOL = 1e-3
+
+
+def frequency_points(spacing: str, points: int, fstart: float, fstop: float) -> np.ndarray:
+    """The frequencies (Hz) of ``.ac spacing points fstart fstop``, as SPICE steps them.
+
+    ``lin``: ``points`` values from ``fstart`` to ``fstop`` inclusive. ``dec``/``oct``:
+    ``points`` per decade/octave starting at ``fstart``, ratio ``base**(1/points)``,
+    up to ``fstop`` (plus ngspice's relative tolerance).
+    """
+    spacing = spacing.lower()
+    if spacing not in SPACINGS:
+        raise NetlistError(f"unknown sweep spacing {spacing!r} (use lin, dec or oct)")
+    if points < 1:
+        raise NetlistError(f"number of points must be at least 1, got {points}")
+    if not (math.isfinite(fstart) and math.isfinite(fstop)) or fstop < fstart:
+        raise NetlistError(f"need fstart <= fstop, got {fstart:g} and {fstop:g}")
+    if spacing == "lin":
+        if fstart < 0:
+            raise NetlistError(f"start frequency must be >= 0, got {fstart:g}")
+        return np.linspace(fstart, fstop, points) if points > 1 else np.array([float(fstart)])
+    if fstart <= 0:
+        raise NetlistError(f"{spacing} sweep needs a positive start frequency, got {fstart:g}")
+    base = 10.0 if spacing == "dec" else 2.0
+    delta = base ** (1.0 / points)
+    limit = fstop + delta * fstop * _SPICE_RELTOL
+    count = int(math.floor(math.log(limit / fstart, base) * points)) + 1
+    f = fstart * base ** (np.arange(count + 1) / points)
+    return f[f <= limit]
+
+
+@dataclass
+class SweepResult:
+    """Solution of a circuit at each frequency.
+
+    ``frequency_hz`` is ``(F,)``; ``x`` is ``(F, N)`` complex MNA unknowns.
+    """
+
+    system: MnaSystem
+    frequency_hz: np.ndarray
+    x: np.ndarray
+
+    def voltage(self, node: str) -> np.ndarray:
+        """Complex voltage of ``node`` at each frequency, ``(F,)`` volts."""
+        if canonical_node(node) == "0":
+            return np.zeros(self.frequency_hz.shape, dtype=complex)
+        return self.x[:, self.system.index(node)]
+
+    def current(self, element: str) -> np.ndarray:
+        """Branch current of an element with one (V, L, E, H, N primary), ``(F,)`` amperes."""
+        return self.x[:, self.system.branch_row(element)]
+
+    def voltages(self, nodes: list[str] | None = None) -> dict[str, np.ndarray]:
+        return {n: self.voltage(n) for n in (nodes if nodes is not None else self.system.nodes)}
+
+
+def sweep(circuit: Circuit | MnaSystem, frequency_hz: np.ndarray) -> SweepResult:
+    """Solve ``circuit`` at every frequency in ``frequency_hz`` (Hz)."""
+    system = circuit if isinstance(circuit, MnaSystem) else MnaSystem.assemble(circuit)
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    return SweepResult(system, f, system.solve(2 * np.pi * f))
