@@ -1,0 +1,208 @@
+"""The lumped (finite-difference) beam of DOMAIN.md §2 solved directly as K − ω²M.
+
+Degrees of freedom ``q``:
+
+- y_0..y_N: station displacements (mass m_n);
+- θ_0..θ_{N-1}: segment rotations, only when the beam has shear flexibility
+  (mass J_k, zero without rotary inertia). Bending-only beams have no θ unknowns:
+  θ_k = (y_{k+1} − y_k)/Δx exactly, and rotary inertia then adds Dᵀ·diag(J)·D to M
+  (D the slope operator);
+- z_1..z_S: sprung-mass displacements (mass m_s).
+
+The stiffness is written in factored form K = AᵀA, A = W^½·C, where C maps q to
+the "strains" and W holds their stiffnesses:
+
+- curvature at interior station n: θ_n − θ_{n-1}, stiffness 1/(Δx/EI)_n;
+- shear strain of segment k: y_{k+1} − y_k − Δx·θ_k, stiffness 1/(Δx/KAG)_k;
+- spring i: z_i − y_{n_i}, stiffness K_i.
+
+This is the energy of the kinematics/equilibrium of §2, so K is symmetric and
+positive semi-definite; its null space is exactly the two rigid-body motions
+(y = a + b·x, θ = b, z = y at the attachment): zero strain forces θ constant, then
+y linear, then z equal to the beam's motion.
+
+Massless DOFs (θ without rotary inertia) are condensed statically by projecting A
+onto the orthogonal complement of its massless columns (a QR factorisation), which
+is the same as K_eff = K_mm − K_m0·K_00⁻¹·K_0m. Then, with M = L·Lᵀ (Cholesky),
+the natural frequencies ω are the singular values of B = A_eff·L⁻ᵀ. B has exactly
+(number of massive DOFs − 2) rows, so the two rigid-body modes are left out *by
+construction* (they are the two extra right-singular directions). Working with
+the singular values of B rather than the eigenvalues of K (= BᵀB after scaling)
+gives ω with relative error ~ε·ω_max/ω rather than ε·(ω_max/ω)², which keeps the
+1/N² convergence measurable up to N of several hundred.
+
+Dense linear algebra is used throughout: a beam of N = 400 sections with shear is
+an 800-column SVD (a fraction of a second). Dampers are ignored (undamped modes).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..errors import ModelError
+from .model import Beam, SprungMass
+from .modes import Mode, make_mode
+
+
+@dataclass(frozen=True, eq=False)
+class LumpedSystem:
+    """The assembled lumped model.
+
+    Attributes:
+        A: factor of the stiffness, K = AᵀA [n_strain, n_dof] (√(ton/ft)).
+        M: mass matrix [n_dof, n_dof], ton-sec²/ft (ton-ft-sec² on θ rows).
+        y: indices of y_0..y_N in q [N+1]; theta: indices of θ_k [N] or empty;
+        z: indices of the sprung-mass displacements [S].
+        labels: a name per DOF (``y3``, ``theta2``, ``z0``).
+    """
+
+    A: np.ndarray
+    M: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    z: np.ndarray
+    labels: tuple[str, ...]
+
+    @property
+    def K(self) -> np.ndarray:
+        """Stiffness matrix AᵀA [n_dof, n_dof]."""
+        return self.A.T @ self.A
+
+    @property
+    def n_dof(self) -> int:
+        return self.M.shape[0]
+
+
+def assemble(beam: Beam, sprung: tuple[SprungMass, ...] | list[SprungMass] = ()) -> LumpedSystem:
+    """Assemble the factored stiffness and the mass matrix of beam + sprung masses."""
+    n = beam.sections
+    dx = beam.dx
+    shear = beam.has_shear
+    for i, s in enumerate(sprung):
+        if not 0 <= s.station <= n:
+            raise ModelError(f"sprung_mass[{i}].station: {s.station} is out of range 0..{n}")
+    ny = n + 1
+    nt = n if shear else 0
+    ns = len(sprung)
+    ndof = ny + nt + ns
+    y = np.arange(ny)
+    th = ny + np.arange(nt)
+    z = ny + nt + np.arange(ns)
+
+    rows = []
+    interior = np.arange(1, n)  # stations with bending flexibility
+    # curvature rows, weight 1/f_n
+    C_b = np.zeros((n - 1, ndof))
+    r = np.arange(n - 1)
+    if shear:
+        C_b[r, th[interior]] = 1.0
+        C_b[r, th[interior - 1]] = -1.0
+    else:  # θ_k = (y_{k+1} - y_k)/dx  →  θ_n − θ_{n-1} = (y_{n+1} − 2y_n + y_{n-1})/dx
+        C_b[r, y[interior + 1]] = 1.0 / dx
+        C_b[r, y[interior]] = -2.0 / dx
+        C_b[r, y[interior - 1]] = 1.0 / dx
+    rows.append(C_b / np.sqrt(beam.bending_flexibility)[:, None])
+    if shear:
+        k = np.arange(n)
+        C_s = np.zeros((n, ndof))
+        C_s[k, y[k + 1]] = 1.0
+        C_s[k, y[k]] = -1.0
+        C_s[k, th[k]] = -dx
+        rows.append(C_s / np.sqrt(beam.shear_flexibility)[:, None])
+    if ns:
+        C_k = np.zeros((ns, ndof))
+        st = np.array([s.station for s in sprung])
+        C_k[np.arange(ns), z] = 1.0
+        C_k[np.arange(ns), y[st]] = -1.0
+        rows.append(C_k * np.sqrt([s.K for s in sprung])[:, None])
+    A = np.vstack(rows)
+
+    M = np.zeros((ndof, ndof))
+    M[y, y] = beam.masses
+    if ns:
+        M[z, z] = [s.mass for s in sprung]
+    if beam.rotary_inertia is not None:
+        J = beam.rotary_inertia
+        if shear:
+            M[th, th] = J
+        else:
+            D = np.zeros((n, ndof))
+            D[np.arange(n), y[1:]] = 1.0 / dx
+            D[np.arange(n), y[:-1]] = -1.0 / dx
+            M += D.T @ (J[:, None] * D)
+    labels = tuple([f"y{i}" for i in range(ny)] + [f"theta{i}" for i in range(nt)]
+                   + [f"z{i}" for i in range(ns)])
+    return LumpedSystem(A=A, M=M, y=y, theta=th, z=z, labels=labels)
+
+
+def _massless(M: np.ndarray) -> np.ndarray:
+    """Boolean mask of DOFs with no mass at all (zero row and column)."""
+    return ~np.any(M != 0.0, axis=1)
+
+
+def condensed(system: LumpedSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Static condensation of the massless DOFs.
+
+    Returns ``(A_eff, M_mm, keep)``: K_eff = A_effᵀA_eff and M_mm over the massive
+    DOFs ``keep`` (indices into q).
+    """
+    zero = _massless(system.M)
+    keep = np.flatnonzero(~zero)
+    drop = np.flatnonzero(zero)
+    A_m = system.A[:, keep]
+    if drop.size:
+        A_0 = system.A[:, drop]
+        Q, R = sla.qr(A_0, mode="full")
+        d = np.abs(np.diag(R))
+        if d.size and d.min() <= 1e-12 * d.max():
+            raise ModelError("beam: massless rotations are not restrained (singular condensation)")
+        A_m = Q[:, drop.size:].T @ A_m
+    return A_m, system.M[np.ix_(keep, keep)], keep
+
+
+def lumped_frequencies_and_vectors(system: LumpedSystem) -> tuple[np.ndarray, np.ndarray]:
+    """Elastic natural frequencies ω [E] (rad/s, ascending) and mode vectors q [n_dof, E].
+
+    Massless DOFs in the vectors are recovered from the condensation. The two
+    rigid-body modes are not included (see the module docstring).
+    """
+    A_eff, M_mm, keep = condensed(system)
+    try:
+        L = np.linalg.cholesky(M_mm)
+    except np.linalg.LinAlgError:
+        raise ModelError("beam: mass matrix is not positive definite") from None
+    B = sla.solve_triangular(L, A_eff.T, lower=True).T  # A_eff · L⁻ᵀ
+    _, s, Vt = sla.svd(B, full_matrices=False, lapack_driver="gesvd")
+    n_el = min(B.shape[0], B.shape[1] - 2)
+    s, Vt = s[:n_el], Vt[:n_el]
+    if n_el and s[-1] <= 1e-13 * s[0]:
+        raise ModelError("beam: a zero-frequency elastic mode (mechanism); check the flexibilities")
+    order = np.argsort(s)
+    omega = s[order]
+    psi = Vt[order].T
+    phi_m = sla.solve_triangular(L, psi, lower=True, trans="T")
+    vec = np.zeros((system.n_dof, omega.size))
+    vec[keep] = phi_m
+    drop = np.flatnonzero(_massless(system.M))
+    if drop.size:  # minimise |A_0 q_0 + A_m q_m|: q_0 = −A_0⁺ A_m q_m
+        A_0 = system.A[:, drop]
+        vec[drop] = -np.linalg.lstsq(A_0, system.A[:, keep] @ phi_m, rcond=None)[0]
+    return omega, vec
+
+
+def lumped_modes(
+    beam: Beam,
+    sprung: tuple[SprungMass, ...] | list[SprungMass] = (),
+    max_cpm: float | None = None,
+) -> list[Mode]:
+    """Elastic modes of the lumped model, ascending; ``max_cpm`` drops higher ones."""
+    system = assemble(beam, sprung)
+    omega, vec = lumped_frequencies_and_vectors(system)
+    modes = []
+    for j, w in enumerate(omega):
+        if max_cpm is not None and w * 60.0 / (2.0 * np.pi) > max_cpm:
+            break
+        modes.append(make_mode(w, vec[system.y, j], vec[system.z, j], "lumped"))
+    return modes
