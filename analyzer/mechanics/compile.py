@@ -1,0 +1,193 @@
+"""Compile a mechanical :class:`Model` into its electrical analog (DOMAIN.md §3, §4).
+
+Mobility analogy: voltage = velocity, current = λν·force, time runs ν times
+faster. Element and node names (all indices 0-based, like stations and segments):
+
+=============  ==========================================  ==========================
+name           between                                     value
+=============  ==========================================  ==========================
+``Cm<n>``      ``v<n>`` – ground                           λ·m_n  (station mass)
+``Nt<k>``      primary ``w<k>``/``v<k+1>`` (+), ``v<k>``   ratio Δx/τ (segment lever)
+               (−); secondary ``a<k>`` (+) – ground
+``Ls<k>``      ``v<k+1>`` – ``w<k>``                       β·(Δx/KAG)_k (shear)
+``Lb<n>``      ``a<n-1>`` – ``a<n>``                       α·(Δx/EI)_n (bending)
+``Cj<k>``      ``a<k>`` – ground                           λ·J_k/τ² (rotary inertia)
+``Lk<i>``      ``v<station>`` – ``u<i>``                   1/(λν²K_i) (spring)
+``Rd<i>``      ``v<station>`` – ``u<i>``                   1/(λν·c_i) (damper)
+``Cs<i>``      ``u<i>`` – ground                           λ·m_i (sprung mass)
+``Idrive``     ground → ``v<drive>``                       AC 1 (a force)
+=============  ==========================================  ==========================
+
+Node voltages: v<n> = velocity of station n; a<k> = τ·(angular velocity of
+segment k); w<k> = v<k> + Δx·θ̇_k (the segment's lever end, before the shear
+inductor); u<i> = velocity of sprung mass i. Every transformer has the same
+polarity, so the constraint w_k − v_k = (Δx/τ)·v(a_k) is θ_k's kinematics for
+every segment; the ideal transformer of the circuit core is lossless whatever its
+polarity, so the network of L, C and transformers is passive.
+
+With α = τ²/(λν²) and β = 1/(λν²) the circuit's energy functions are λ times the
+beam's kinetic and potential energies in electrical time, so its resonances are
+exactly ν times the lumped model's natural frequencies. Given α/β differing from
+the derived ones (the report's rounded α = 3.4e7) make the circuit represent a
+beam whose flexibilities are scaled by α/α_derived (β/β_derived).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from ..circuit import Circuit
+from ..errors import ModelError
+from .model import Model, Scaling
+from .modes import Mode, make_mode, real_mode_vector
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class NodeMeaning:
+    """What a circuit node stands for.
+
+    kind: ``"station"`` (voltage = velocity of station ``index``, ft/s),
+    ``"rotation"`` (τ × angular velocity of segment ``index``), ``"lever"`` (segment
+    ``index``'s lever end, shear beams only) or ``"sprung"`` (velocity of sprung
+    mass ``index``, ft/s).
+    """
+
+    kind: str
+    index: int
+
+    @property
+    def description(self) -> str:
+        return {
+            "station": f"velocity of station {self.index}",
+            "rotation": f"tau x angular velocity of segment {self.index}",
+            "lever": f"lever end of segment {self.index} (before its shear inductor)",
+            "sprung": f"velocity of sprung mass {self.index}",
+        }[self.kind]
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledCircuit:
+    """A compiled analog: the circuit, the scaling, and what each node means."""
+
+    circuit: Circuit
+    model: Model
+    scaling: Scaling
+    nodes: Mapping[str, NodeMeaning]
+    drive_station: int = 0
+    station_nodes: tuple[str, ...] = field(default=())
+    sprung_nodes: tuple[str, ...] = field(default=())
+
+    def electrical_hz(self, mech_hz: float | np.ndarray) -> float | np.ndarray:
+        """Circuit frequency (Hz) of a mechanical frequency (Hz): ν·f."""
+        return self.scaling.nu * np.asarray(mech_hz)
+
+    def mechanical_hz(self, elec_hz: float | np.ndarray) -> float | np.ndarray:
+        """Mechanical frequency (Hz) of a circuit frequency (Hz): f/ν."""
+        return np.asarray(elec_hz) / self.scaling.nu
+
+
+def compile_model(model: Model, drive_station: int = 0, title: str | None = None) -> CompiledCircuit:
+    """Build the analog circuit of ``model`` (see the module docstring for the layout)."""
+    beam = model.beam
+    sc = model.scaling
+    n = beam.sections
+    if isinstance(drive_station, bool) or not isinstance(drive_station, (int, np.integer)):
+        raise ModelError(f"drive_station: must be an integer, got {drive_station!r}")
+    if not 0 <= drive_station <= n:
+        raise ModelError(f"drive_station: {drive_station} is out of range 0..{n}")
+    lam, nu, tau = sc.lam, sc.nu, sc.tau
+    ratio = beam.dx / tau
+    c = Circuit(title if title is not None else model.title)
+    meaning: dict[str, NodeMeaning] = {}
+
+    for i, m in enumerate(beam.masses):
+        c.capacitor(f"Cm{i}", f"v{i}", "0", lam * m)
+        meaning[f"v{i}"] = NodeMeaning("station", i)
+    for k in range(n):
+        lever = f"v{k + 1}"
+        if beam.has_shear:
+            lever = f"w{k}"
+            c.inductor(f"Ls{k}", f"v{k + 1}", lever, sc.beta * beam.shear_flexibility[k])
+            meaning[lever] = NodeMeaning("lever", k)
+        c.transformer(f"Nt{k}", lever, f"v{k}", f"a{k}", "0", ratio)
+        meaning[f"a{k}"] = NodeMeaning("rotation", k)
+    for j, f in enumerate(beam.bending_flexibility, start=1):
+        c.inductor(f"Lb{j}", f"a{j - 1}", f"a{j}", sc.alpha * f)
+    if beam.rotary_inertia is not None:
+        for k, J in enumerate(beam.rotary_inertia):
+            if J > 0:
+                c.capacitor(f"Cj{k}", f"a{k}", "0", lam * J / tau**2)
+    for i, s in enumerate(model.sprung_masses):
+        node = f"u{i}"
+        c.inductor(f"Lk{i}", f"v{s.station}", node, 1.0 / (lam * nu**2 * s.K))
+        if s.damping is not None:
+            c.resistor(f"Rd{i}", f"v{s.station}", node, 1.0 / (lam * nu * s.damping))
+        c.capacitor(f"Cs{i}", node, "0", lam * s.mass)
+        meaning[node] = NodeMeaning("sprung", i)
+    c.current_source("Idrive", "0", f"v{drive_station}", ac=1.0)
+    return CompiledCircuit(
+        circuit=c, model=model, scaling=sc, nodes=meaning, drive_station=int(drive_station),
+        station_nodes=tuple(f"v{i}" for i in range(n + 1)),
+        sprung_nodes=tuple(f"u{i}" for i in range(len(model.sprung_masses))),
+    )
+
+
+def _is_rigid(shape: np.ndarray, x: np.ndarray, tol: float = 1e-6) -> bool:
+    """True when ``shape`` is affine in ``x`` (a rigid-body motion) to ``tol``."""
+    peak = float(np.max(np.abs(shape))) if shape.size else 0.0
+    if peak == 0.0:
+        return True
+    basis = np.stack([np.ones_like(x), x], axis=1)
+    coef, *_ = np.linalg.lstsq(basis, shape, rcond=None)
+    return float(np.max(np.abs(basis @ coef - shape))) <= tol * peak
+
+
+def _voltage(voltages: Mapping[str, Any], node: str) -> complex:
+    if node in voltages:
+        return complex(voltages[node])
+    low = {str(k).lower(): v for k, v in voltages.items()}
+    if node in low:
+        return complex(low[node])
+    raise ModelError(f"resonance: no voltage for node {node!r}")
+
+
+def modes_from_resonances(compiled: CompiledCircuit, resonances: Iterable[Any],
+                          max_cpm: float | None = None) -> list[Mode]:
+    """Convert circuit resonances into mechanical :class:`Mode` objects.
+
+    Each resonance needs ``frequency_hz`` (electrical, Hz) and ``voltages``
+    (node → mode voltage, complex or real). f_mech = f_elec/ν; the station
+    velocities v<n> are proportional to the displacements (a real mode vector up to
+    a common phase, removed here); the sprung masses' from u<i>. Resonances at
+    zero frequency or with a rigid (affine) shape are left out. Sorted by frequency.
+    """
+    x = compiled.model.beam.x
+    nodes = list(compiled.station_nodes) + list(compiled.sprung_nodes)
+    ns = len(compiled.station_nodes)
+    modes = []
+    for r in resonances:
+        f_elec = float(r.frequency_hz)
+        if not f_elec > 0:
+            continue
+        omega = TWO_PI * f_elec / compiled.scaling.nu
+        if max_cpm is not None and omega * 60.0 / TWO_PI > max_cpm:
+            continue
+        vec = real_mode_vector(np.array([_voltage(r.voltages, nd) for nd in nodes]))
+        shape, sprung = vec[:ns], vec[ns:]
+        if _is_rigid(shape, x) and (sprung.size == 0 or _is_rigid_with_sprung(shape, sprung, x, compiled)):
+            continue
+        modes.append(make_mode(omega, shape, sprung, "analog"))
+    modes.sort(key=lambda m: m.omega)
+    return modes
+
+
+def _is_rigid_with_sprung(shape: np.ndarray, sprung: np.ndarray, x: np.ndarray,
+                          compiled: CompiledCircuit) -> bool:
+    st = np.array([s.station for s in compiled.model.sprung_masses])
+    peak = float(np.max(np.abs(np.concatenate([shape, sprung]))))
+    return float(np.max(np.abs(sprung - shape[st]))) <= 1e-6 * peak

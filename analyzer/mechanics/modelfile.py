@@ -1,0 +1,301 @@
+"""Model files in TOML (stdlib :mod:`tomllib`).
+
+Schema (units as in :mod:`analyzer.mechanics.model`)::
+
+    title = "..."                  # optional (default: the file name); description optional
+    [beam]
+    # (a) uniform beam, lumped as the report did
+    sections = 20
+    length = 525.0                 # ft
+    EI = 1.5e10                    # ton-ft²
+    mu = 3.49                      # ton-sec²/ft²
+    KAG = 3.0e6                    # optional, ton: adds shear flexibility Δx/KAG
+    rotary_inertia_per_length = 0  # optional, ton-sec² (μ·r²): J_k = value·Δx
+    # (b) station table
+    masses = [...]                 # N+1 values, ton-sec²/ft
+    bending_flexibility = [...]    # N-1 values (stations 1..N-1), (ton-ft)^-1
+    shear_flexibility = [...]      # optional, N values (segments), ft/ton
+    rotary_inertia = [...]         # optional, N values (segments), ton-ft-sec²
+    length = 525.0                 # or dx = 26.25 (give one; sections optional, checked)
+    # (c) station table from a CSV file
+    data = "gopher_mariner_nonuniform"   # a data set shipped with the package, or
+    table = "stations.csv"               # a CSV beside this file (relative path)
+    shear = true                          # optional: false drops the shear column
+    # length / dx optional (default: the file's "dx = ..." comment), rotary_inertia allowed
+    [[sprung_mass]]                # any number
+    station = 10
+    mass = 45.81                   # or: fraction = 0.5 (of the station's mass)
+    f0_cpm = 370                   # or: f0_hz, omega0 (rad/s), K (ton/ft)
+    damping = 0.0                  # optional, ton-sec/ft (omit for none)
+    name = "engine"                # optional
+    [scaling]                      # optional: default lambda = 2e-9, nu = 100, tau = dx
+    lambda = 2e-9
+    nu = 100
+    tau = 26.25                    # optional, default dx
+    alpha = 3.4e7                  # optional: checked against tau²/(lambda·nu²)
+    beta = 5e4                     # optional: checked against 1/(lambda·nu²)
+
+Every problem raises :class:`ModelError` with ``Location(file, None)`` (or the line
+of a TOML syntax error) and a message that starts with the key at fault.
+"""
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..errors import Location, ModelError
+from .model import Beam, Model, Scaling, SprungMass, beam_from_station_table, read_station_table
+
+TOP_KEYS = {"title", "description", "beam", "sprung_mass", "scaling"}
+UNIFORM_KEYS = {"sections", "length", "EI", "mu", "KAG", "rotary_inertia_per_length"}
+TABLE_KEYS = {"sections", "length", "dx", "masses", "bending_flexibility", "shear_flexibility",
+              "rotary_inertia"}
+CSV_KEYS = {"data", "table", "shear", "length", "dx", "sections", "rotary_inertia"}
+BEAM_KEYS = UNIFORM_KEYS | TABLE_KEYS | CSV_KEYS
+SPRUNG_KEYS = {"station", "mass", "fraction", "K", "omega0", "f0_cpm", "f0_hz", "damping", "name"}
+SCALING_KEYS = {"lambda", "nu", "tau", "alpha", "beta"}
+
+
+class _Ctx:
+    def __init__(self, path: str | None):
+        self.location = Location(path, None)
+
+    def error(self, message: str) -> ModelError:
+        return ModelError(message, self.location)
+
+
+def _unknown(ctx: _Ctx, table: dict, allowed: set[str], prefix: str) -> None:
+    for key in table:
+        if key not in allowed:
+            hint = ""
+            low = {a.lower(): a for a in allowed}
+            if key.lower() in low:
+                hint = f" (did you mean {low[key.lower()]!r}?)"
+            raise ctx.error(f"{prefix}{key}: unknown key{hint}; expected one of {', '.join(sorted(allowed))}")
+
+
+def _number(ctx: _Ctx, table: dict, key: str, prefix: str) -> float | None:
+    if key not in table:
+        return None
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ctx.error(f"{prefix}{key}: must be a number, got {v!r}")
+    return float(v)
+
+
+def _integer(ctx: _Ctx, table: dict, key: str, prefix: str) -> int | None:
+    if key not in table:
+        return None
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ctx.error(f"{prefix}{key}: must be an integer, got {v!r}")
+    return v
+
+
+def _numbers(ctx: _Ctx, table: dict, key: str, prefix: str) -> list[float] | None:
+    if key not in table:
+        return None
+    v = table[key]
+    if not isinstance(v, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        raise ctx.error(f"{prefix}{key}: must be a list of numbers")
+    return [float(x) for x in v]
+
+
+def _rewrap(ctx: _Ctx, exc: ModelError, prefix: str) -> ModelError:
+    return ctx.error(f"{prefix}{exc.message}")
+
+
+def _beam(ctx: _Ctx, t: Any, base: Path | None) -> Beam:
+    p = "beam."
+    if not isinstance(t, dict):
+        raise ctx.error("beam: must be a table ([beam])")
+    _unknown(ctx, t, BEAM_KEYS, p)
+    kinds = []
+    if {"EI", "mu"} & t.keys():
+        kinds.append("uniform (EI, mu)")
+    if {"masses", "bending_flexibility", "shear_flexibility"} & t.keys():
+        kinds.append("station table (masses, bending_flexibility, ...)")
+    if {"data", "table"} & t.keys():
+        kinds.append("CSV (data/table)")
+    if len(kinds) > 1:
+        raise ctx.error(f"beam: two ways of giving the beam: {' and '.join(kinds)}; use one")
+    if not kinds:
+        raise ctx.error("beam: give EI and mu (uniform), masses and bending_flexibility (table), "
+                        "or data/table (CSV)")
+    sections = _integer(ctx, t, "sections", p)
+    length = _number(ctx, t, "length", p)
+    dx = _number(ctx, t, "dx", p)
+    try:
+        if kinds[0].startswith("uniform"):
+            for key in ("dx", "rotary_inertia"):
+                if key in t:
+                    raise ctx.error(f"beam.{key}: not a key of a uniform beam (EI, mu)"
+                                    + ("; use rotary_inertia_per_length" if key == "rotary_inertia" else
+                                       "; give sections and length"))
+            for key in ("sections", "length", "EI", "mu"):
+                if key not in t:
+                    raise ctx.error(f"beam.{key}: missing (a uniform beam needs sections, length, EI, mu)")
+            return Beam.uniform(length, _number(ctx, t, "EI", p), _number(ctx, t, "mu", p), sections,
+                                KAG=_number(ctx, t, "KAG", p),
+                                rotary_inertia_per_length=_number(ctx, t, "rotary_inertia_per_length", p))
+        for key in ("KAG", "rotary_inertia_per_length"):
+            if key in t:
+                raise ctx.error(f"beam.{key}: only for a uniform beam (EI, mu); "
+                                "a station table gives shear_flexibility / rotary_inertia per segment")
+        rotary = _numbers(ctx, t, "rotary_inertia", p)
+        if kinds[0].startswith("station"):
+            for key in ("masses", "bending_flexibility"):
+                if key not in t:
+                    raise ctx.error(f"beam.{key}: missing (a station table needs masses and bending_flexibility)")
+            if "shear" in t:
+                raise ctx.error("beam.shear: only with data/table (CSV); omit shear_flexibility instead")
+            if length is None and dx is None:
+                raise ctx.error("beam.length: missing (give length or dx)")
+            masses = _numbers(ctx, t, "masses", p)
+            beam = Beam.from_table(masses, _numbers(ctx, t, "bending_flexibility", p),
+                                   _numbers(ctx, t, "shear_flexibility", p), rotary, dx=dx, length=length)
+        else:
+            if "data" in t and "table" in t:
+                raise ctx.error("beam.data: give data (a shipped data set) or table (a CSV file), not both")
+            if "data" in t:
+                src = t["data"]
+                if not isinstance(src, str):
+                    raise ctx.error(f"beam.data: must be a string, got {src!r}")
+                if "/" in src or "\\" in src or src.lower().endswith(".csv"):
+                    raise ctx.error(f"beam.data: {src!r} is a file; use table = {src!r}")
+            else:
+                src = t["table"]
+                if not isinstance(src, str):
+                    raise ctx.error(f"beam.table: must be a string (a CSV path), got {src!r}")
+                path = Path(src)
+                if not path.is_absolute() and base is not None:
+                    path = base / path
+                if not path.is_file():
+                    raise ctx.error(f"beam.table: no such file {str(path)!r}")
+                src = str(path)
+            shear = t.get("shear", True)
+            if not isinstance(shear, bool):
+                raise ctx.error(f"beam.shear: must be true or false, got {shear!r}")
+            table = read_station_table(src)
+            if length is None and dx is None and table.dx is None:
+                raise ctx.error("beam.length: missing (the CSV gives no 'dx = ...'; give length or dx)")
+            beam = beam_from_station_table(table, shear=shear, dx=dx, length=length)
+            if rotary is not None:
+                beam = Beam.from_table(beam.masses, beam.bending_flexibility, beam.shear_flexibility,
+                                       rotary, dx=beam.dx, source=beam.source)
+    except ModelError as exc:
+        if exc.location is ctx.location:
+            raise
+        raise _rewrap(ctx, exc, p) from None
+    if sections is not None and sections != beam.sections:
+        raise ctx.error(f"beam.sections: {sections} disagrees with the table's {beam.sections} sections "
+                        f"({beam.sections + 1} masses)")
+    return beam
+
+
+def _sprung(ctx: _Ctx, items: Any, beam: Beam) -> tuple[SprungMass, ...]:
+    if isinstance(items, dict):
+        items = [items]
+    if not isinstance(items, list):
+        raise ctx.error("sprung_mass: must be an array of tables ([[sprung_mass]])")
+    out = []
+    for i, t in enumerate(items):
+        p = f"sprung_mass[{i}]."
+        if not isinstance(t, dict):
+            raise ctx.error(f"sprung_mass[{i}]: must be a table")
+        _unknown(ctx, t, SPRUNG_KEYS, p)
+        station = _integer(ctx, t, "station", p)
+        if station is None:
+            raise ctx.error(f"{p}station: missing")
+        if not 0 <= station <= beam.sections:
+            raise ctx.error(f"{p}station: {station} is out of range 0..{beam.sections}")
+        if "mass" in t and "fraction" in t:
+            raise ctx.error(f"{p}mass: two ways of giving the mass (mass and fraction); use one")
+        if "mass" not in t and "fraction" not in t:
+            raise ctx.error(f"{p}mass: missing (give mass or fraction)")
+        stiff = [k for k in ("K", "omega0", "f0_cpm", "f0_hz") if k in t]
+        if len(stiff) > 1:
+            raise ctx.error(f"{p}{stiff[1]}: two ways of giving the spring ({', '.join(stiff)}); use one")
+        if not stiff:
+            raise ctx.error(f"{p}K: missing (give K, omega0, f0_cpm or f0_hz)")
+        name = t.get("name")
+        if name is not None and not isinstance(name, str):
+            raise ctx.error(f"{p}name: must be a string, got {name!r}")
+        try:
+            out.append(SprungMass.from_spec(
+                station, beam=beam, mass=_number(ctx, t, "mass", p), fraction=_number(ctx, t, "fraction", p),
+                K=_number(ctx, t, "K", p), omega0=_number(ctx, t, "omega0", p),
+                f0_cpm=_number(ctx, t, "f0_cpm", p), f0_hz=_number(ctx, t, "f0_hz", p),
+                damping=_number(ctx, t, "damping", p), name=name,
+            ))
+        except ModelError as exc:
+            if exc.location is ctx.location:
+                raise
+            raise _rewrap(ctx, exc, p) from None
+    return tuple(out)
+
+
+def _scaling(ctx: _Ctx, t: Any, beam: Beam) -> Scaling:
+    p = "scaling."
+    if not isinstance(t, dict):
+        raise ctx.error("scaling: must be a table ([scaling])")
+    _unknown(ctx, t, SCALING_KEYS, p)
+    for key in ("lambda", "nu"):
+        if key not in t:
+            raise ctx.error(f"scaling.{key}: missing")
+    vals = {k: _number(ctx, t, k, p) for k in SCALING_KEYS}
+    tau = vals["tau"] if vals["tau"] is not None else beam.dx
+    try:
+        return Scaling(vals["lambda"], vals["nu"], tau, alpha=vals["alpha"], beta=vals["beta"])
+    except ModelError as exc:
+        raise _rewrap(ctx, exc, p) from None
+
+
+def _strip_location(message: str) -> tuple[str, int | None]:
+    m = re.search(r"\(at line (\d+), column \d+\)", message)
+    return message, (int(m.group(1)) if m else None)
+
+
+def parse_model(data: dict, path: str | Path | None = None) -> Model:
+    """A :class:`Model` from an already parsed TOML document (a dict)."""
+    ctx = _Ctx(None if path is None else str(path))
+    base = None if path is None else Path(path).parent
+    if not isinstance(data, dict):
+        raise ctx.error("model: must be a TOML table")
+    _unknown(ctx, data, TOP_KEYS, "")
+    title = data.get("title", Path(path).stem if path is not None else "")
+    if not isinstance(title, str):
+        raise ctx.error(f"title: must be a string, got {title!r}")
+    if "description" in data and not isinstance(data["description"], str):
+        raise ctx.error("description: must be a string")
+    if "beam" not in data:
+        raise ctx.error("beam: missing ([beam] table)")
+    beam = _beam(ctx, data["beam"], base)
+    sprung = _sprung(ctx, data.get("sprung_mass", []), beam)
+    scaling = _scaling(ctx, data["scaling"], beam) if "scaling" in data else Scaling(2e-9, 100.0, beam.dx)
+    try:
+        return Model(title, beam, sprung, scaling)
+    except ModelError as exc:  # pragma: no cover - everything is checked above
+        raise ctx.error(exc.message) from None
+
+
+def loads_model(text: str, path: str | Path | None = None) -> Model:
+    """A :class:`Model` from TOML text (``path`` names it in errors and anchors ``table``)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg, line = _strip_location(str(exc))
+        raise ModelError(f"TOML syntax: {msg}", Location(None if path is None else str(path), line)) from None
+    return parse_model(data, path)
+
+
+def load_model(path: str | Path) -> Model:
+    """Read a model file (TOML)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelError(f"cannot read model file: {exc.strerror or exc}", Location(str(path), None)) from None
+    return loads_model(text, p)
