@@ -1,0 +1,827 @@
+"""SPICE-dialect netlist parser and writer.
+
+:func:`parse` turns netlist text into a flat :class:`~analyzer.circuit.Circuit`;
+:func:`write` turns a circuit back into text that :func:`parse` reads as an equal
+circuit. Every error is a :class:`~analyzer.errors.NetlistError` carrying the
+``Location(file, line)`` of the offending logical line (for a ``+``-continued
+line, its first physical line; for an included file, that file's name).
+
+Dialect (standard SPICE unless marked *ours*):
+
+* The first line is the title. ``*`` starts a comment line; ``;`` and ``$``
+  followed by a blank (or at the end of a line) start an end-of-line comment.
+  ``+`` continues the previous line (comment and blank lines may sit between).
+  Names, nodes and keywords are case-insensitive; ground is ``0`` or ``gnd``.
+  ``.end`` stops reading (in an included file it ends that file only).
+* Numbers take the scale suffixes ``f p n u m k meg g t mil`` (and ``µ``);
+  letters after the suffix are a unit and ignored: ``0.183uF``, ``1kohm``,
+  ``9.099H``. As in every SPICE, ``m`` is milli, ``meg`` mega, and a bare ``F``
+  is femto: ``1e-6F`` is 1e-21, not a microfarad.
+* ``.param a=1 b={2*a}``: later parameters may use earlier ones; a bare value
+  (``b=2*a``) is an expression too. Element values are numbers or ``{expr}``
+  (also ``'expr'``). All ``.param`` lines of a (sub)circuit are evaluated, in
+  order, before its elements, so an element may use a parameter defined below
+  it. See :mod:`analyzer.expr` for the expression language.
+* Elements: ``R L C`` (``name n1 n2 value``), ``K`` (``Kname L1 L2 k``),
+  ``V``/``I`` (``name n+ n- [[DC] v] [AC [mag [phase_deg]]]``; ``AC`` without a
+  magnitude means 1; transient specs ``SIN(...) PULSE(...) EXP(...) PWL(...)
+  SFFM(...) AM(...)`` are accepted and ignored, since only DC and AC values
+  matter here), ``E``/``G`` (``name n+ n- nc+ nc- gain``), ``F``/``H``
+  (``name n+ n- Vsense gain``). Trailing tokens SPICE would accept for other
+  analyses (``ic=``, ``m=``, ``tc=``) are rejected rather than silently dropped.
+* *ours*: the ideal transformer ``Nname p+ p- s+ s- ratio`` (or ``ratio=r``),
+  V(p+,p-) = ratio·V(s+,s-), lossless. :func:`analyzer.spice.export_ngspice`
+  expands it for ngspice.
+* Non-linear or distributed elements (``D Q M J Z B S W A T O U Y P``) and
+  unknown letters are errors naming the element and line.
+* ``.subckt name ports... [params:] [p=v ...]`` / ``.ends [name]`` and
+  ``Xname nodes... subname [params:] [p=v ...]``, nested definitions (local to
+  the enclosing subcircuit) and nested instances, flattened at parse time with
+  ngspice's names: element ``Cm0`` in instance ``X1`` becomes ``C.X1.Cm0``
+  (nested: ``C.X1.X2.Cm0``), internal node ``n`` becomes ``x1.n``; ground stays
+  global. K/F/H references to elements of the same subcircuit body are renamed
+  alongside; a reference to a name not defined in the body is left unchanged
+  (i.e. it names a top-level element). A subcircuit sees the parameters visible
+  at its ``X`` line, then its defaults (overridden by the instance's ``p=v``),
+  then its own ``.param`` lines.
+* ``.include path`` / ``.inc`` (quotes optional) is relative to the including
+  file's directory (the working directory for text without a file name);
+  include cycles are errors.
+* ``.ac lin|dec|oct N fstart fstop`` becomes ``circuit.ac``; only one per deck.
+* ``.title text`` replaces the title.
+* Ignored silently (ngspice decks carry them, they do not change the circuit):
+  ``.control ... .endc`` blocks, ``.op .tran .dc .print .plot .probe .save
+  .options .option .opt .temp .meas .measure .model .ic .nodeset .width .four``.
+  Any other dot-command is an error.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterator, Mapping
+
+from .circuit import (
+    AcSpec, CCCS, CCVS, Capacitor, Circuit, Coupling, CurrentSource, Element,
+    IdealTransformer, Inductor, Resistor, VCCS, VCVS, VoltageSource, canonical_node,
+)
+from .errors import Location, NetlistError
+from .expr import RESERVED_NAMES, evaluate, parse_number
+
+__all__ = ["parse", "parse_file", "parse_value", "write"]
+
+def parse_value(token: str) -> float:
+    """Value of a SPICE number such as ``0.183uF``, ``10Meg``, ``-2.5e3``, ``1mil``.
+
+    Scale suffixes (case-insensitive): ``t``=1e12, ``g``=1e9, ``meg``=1e6,
+    ``k``=1e3, ``m``=1e-3, ``u`` (or ``µ``)=1e-6, ``n``=1e-9, ``p``=1e-12,
+    ``f``=1e-15, ``mil``=25.4e-6. Letters after the suffix are ignored (units).
+    The result is in the base unit of whatever the number means (ohm, farad, ...).
+    """
+    text = token.strip()
+    sign = 1.0
+    if text[:1] in ("+", "-"):
+        sign = -1.0 if text[0] == "-" else 1.0
+        text = text[1:]
+    parsed = parse_number(text) if text else None
+    if parsed is None or parsed[1] != len(text):
+        raise NetlistError(f"invalid number {token!r}")
+    if not math.isfinite(parsed[0]):
+        raise NetlistError(f"number out of range {token!r}")
+    return sign * parsed[0]
+
+
+# ---------------------------------------------------------------------------
+# stage 1: physical lines -> logical lines (comments, continuations, includes)
+
+
+@dataclass(frozen=True)
+class _Tok:
+    text: str  # for "expr": the expression without its braces/quotes
+    kind: str  # "word", "expr" or "="
+    col: int  # 0-based offset in the logical line text
+
+
+@dataclass
+class _Line:
+    text: str
+    loc: Location
+    toks: list[_Tok] = field(default_factory=list)
+
+    @property
+    def head(self) -> str:
+        return self.toks[0].text.lower()
+
+    def rest_after(self, tok: _Tok) -> str:
+        return self.text[tok.col:].strip()
+
+
+_EOL_COMMENT_RE = re.compile(r";|\$(?=\s|$)")
+
+
+def _strip_comment(raw: str) -> str:
+    m = _EOL_COMMENT_RE.search(raw)
+    return raw[: m.start()] if m else raw
+
+
+def _tokenize(text: str, loc: Location) -> list[_Tok]:
+    """Split a logical line: blanks and commas separate, ``=`` is its own token,
+    ``{...}`` / ``'...'`` are expressions, and a word keeps a ``(...)`` group
+    attached (``SIN(0 1 1k)`` is one token)."""
+    toks: list[_Tok] = []
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch.isspace() or ch == ",":
+            i += 1
+        elif ch == "=":
+            toks.append(_Tok("=", "=", i))
+            i += 1
+        elif ch == "{":
+            depth, j = 0, i
+            while j < n:
+                if text[j] == "{":
+                    depth += 1
+                elif text[j] == "}":
+                    depth -= 1
+                    if depth == 0:
+                        break
+                j += 1
+            if j >= n:
+                raise NetlistError(f"unterminated '{{' in {text[i:]!r}", loc)
+            toks.append(_Tok(text[i + 1 : j].strip(), "expr", i))
+            i = j + 1
+        elif ch == "'":
+            j = text.find("'", i + 1)
+            if j < 0:
+                raise NetlistError(f"unterminated quote in {text[i:]!r}", loc)
+            toks.append(_Tok(text[i + 1 : j].strip(), "expr", i))
+            i = j + 1
+        else:
+            j, depth = i, 0
+            while j < n:
+                c = text[j]
+                if c == "(":
+                    depth += 1
+                elif c == ")" and depth:
+                    depth -= 1
+                elif depth == 0 and (c.isspace() or c in ",={'"):
+                    break
+                j += 1
+            if depth:
+                raise NetlistError(f"unbalanced '(' in {text[i:]!r}", loc)
+            toks.append(_Tok(text[i:j], "word", i))
+            i = j
+    return toks
+
+
+class _Reader:
+    """Reads files into logical lines, expanding ``.include`` and dropping
+    comments and ``.control`` blocks."""
+
+    def __init__(self) -> None:
+        self.lines: list[_Line] = []
+
+    def read(self, text: str, filename: str | None, *, has_title: bool,
+             stack: tuple[str, ...]) -> str:
+        title = ""
+        current: _Line | None = None
+        control: Location | None = None  # inside .control, started here
+
+        def flush() -> None:
+            nonlocal current
+            if current is not None:
+                self._logical(current, filename, stack)
+                current = None
+
+        for lineno, raw in enumerate(text.splitlines(), start=1):
+            loc = Location(filename, lineno)
+            if has_title and lineno == 1:
+                title = raw.strip()
+                continue
+            stripped = _strip_comment(raw).strip()
+            first = stripped.split(None, 1)[0].lower() if stripped else ""
+            if control is not None:
+                if first == ".endc":
+                    control = None
+                continue
+            if not stripped or stripped.startswith("*"):
+                continue
+            if stripped.startswith("+"):
+                if current is None:
+                    raise NetlistError("continuation line '+' with no line to continue", loc)
+                current.text += " " + stripped[1:]
+                continue
+            flush()
+            if first == ".end":
+                return title
+            if first == ".control":
+                control = loc
+                continue
+            if first == ".endc":
+                raise NetlistError(".endc without .control", loc)
+            current = _Line(stripped, loc)
+        flush()
+        if control is not None:
+            raise NetlistError(".control block without .endc", control)
+        return title
+
+    def _logical(self, line: _Line, filename: str | None, stack: tuple[str, ...]) -> None:
+        words = line.text.split(None, 1)
+        if words[0].lower() in (".include", ".inc"):  # before tokenizing: paths are raw text
+            self._include(line, words[1].strip() if len(words) > 1 else "", filename, stack)
+            return
+        line.toks = _tokenize(line.text, line.loc)
+        self.lines.append(line)
+
+    def _include(self, line: _Line, arg: str, filename: str | None, stack: tuple[str, ...]) -> None:
+        if len(arg) >= 2 and arg[0] == arg[-1] and arg[0] in "\"'":
+            arg = arg[1:-1]
+        if not arg:
+            raise NetlistError(".include needs a file name", line.loc)
+        base = os.path.dirname(filename) if filename else ""
+        shown = os.path.normpath(os.path.join(base, os.path.expanduser(arg)))
+        key = os.path.realpath(shown)
+        if key in stack:
+            chain = " -> ".join([*(os.path.basename(s) for s in stack), os.path.basename(key)])
+            raise NetlistError(f".include cycle: {chain}", line.loc)
+        try:
+            text = Path(shown).read_text(encoding="utf-8-sig")
+        except OSError as exc:
+            raise NetlistError(f".include: cannot read {shown!r}: {exc.strerror or exc}", line.loc) from None
+        except UnicodeDecodeError as exc:
+            raise NetlistError(f".include: {shown!r} is not UTF-8 text: {exc}", line.loc) from None
+        self.read(text, shown, has_title=False, stack=stack + (key,))
+
+
+# ---------------------------------------------------------------------------
+# stage 2: subcircuit structure
+
+
+@dataclass(eq=False)
+class _Block:
+    """Statements of the top level or of one subcircuit body, with the
+    subcircuits defined directly in it (lexical scope for nested definitions)."""
+
+    lines: list[_Line]
+    defs: dict[str, "_Subckt"]
+    parent: "_Block | None"
+
+    def lookup(self, name: str) -> "_Subckt | None":
+        block: _Block | None = self
+        while block is not None:
+            if name in block.defs:
+                return block.defs[name]
+            block = block.parent
+        return None
+
+
+@dataclass(eq=False)  # compared by identity (recursion check)
+class _Subckt:
+    name: str
+    ports: list[str]
+    defaults: list[tuple[str, _Tok]]
+    loc: Location
+    body: _Block | None = None
+
+
+def _collect(lines: list[_Line], i: int, parent: _Block | None,
+             opener: _Subckt | None) -> tuple[_Block, int]:
+    block = _Block([], {}, parent)
+    while i < len(lines):
+        line = lines[i]
+        if line.head == ".subckt":
+            sub = _subckt_header(line)
+            sub.body, i = _collect(lines, i + 1, block, sub)
+            key = sub.name.lower()
+            if key in block.defs:
+                raise NetlistError(
+                    f"subckt {sub.name!r} defined twice (first at {block.defs[key].loc})", line.loc)
+            block.defs[key] = sub
+            continue
+        if line.head == ".ends":
+            if opener is None:
+                raise NetlistError(".ends without .subckt", line.loc)
+            if len(line.toks) > 1 and line.toks[1].text.lower() != opener.name.lower():
+                raise NetlistError(
+                    f".ends {line.toks[1].text} does not match .subckt {opener.name} (at {opener.loc})",
+                    line.loc)
+            return block, i + 1
+        block.lines.append(line)
+        i += 1
+    if opener is not None:
+        raise NetlistError(f".subckt {opener.name}: missing .ends", opener.loc)
+    return block, i
+
+
+def _split_params(line: _Line, toks: list[_Tok], what: str) -> tuple[list[_Tok], list[tuple[str, _Tok]]]:
+    """Split ``a b c [params:] x=1 y={..}`` into positional words and pairs."""
+    pos: list[_Tok] = []
+    pairs: list[tuple[str, _Tok]] = []
+    k = 0
+    while k < len(toks):
+        t = toks[k]
+        if t.kind == "word" and t.text.lower() == "params:":
+            k += 1
+            break
+        if k + 1 < len(toks) and toks[k + 1].kind == "=":
+            break
+        if t.kind != "word":
+            raise NetlistError(f"{what}: unexpected {line.rest_after(t)!r}", line.loc)
+        pos.append(t)
+        k += 1
+    while k < len(toks):
+        name = toks[k]
+        if (name.kind != "word" or k + 2 >= len(toks) or toks[k + 1].kind != "="
+                or toks[k + 2].kind == "="):
+            raise NetlistError(f"{what}: expected name=value, got {line.rest_after(name)!r}", line.loc)
+        pairs.append((_param_name(name.text, line, what), toks[k + 2]))
+        k += 3
+    return pos, pairs
+
+
+_IDENT_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def _param_name(text: str, line: _Line, what: str) -> str:
+    if not _IDENT_RE.match(text):
+        raise NetlistError(f"{what}: invalid parameter name {text!r}", line.loc)
+    key = text.lower()
+    if key in RESERVED_NAMES:
+        raise NetlistError(f"{what}: {text!r} is a built-in constant and cannot be redefined", line.loc)
+    return key
+
+
+def _subckt_header(line: _Line) -> _Subckt:
+    pos, defaults = _split_params(line, line.toks[1:], ".subckt")
+    if not pos:
+        raise NetlistError(".subckt needs a name", line.loc)
+    name, ports = pos[0].text, [canonical_node(t.text) for t in pos[1:]]
+    seen: set[str] = set()
+    for p in ports:
+        if p == "0":
+            raise NetlistError(f".subckt {name}: ground cannot be a port", line.loc)
+        if p in seen:
+            raise NetlistError(f".subckt {name}: port {p!r} listed twice", line.loc)
+        seen.add(p)
+    return _Subckt(name, ports, defaults, line.loc)
+
+
+# ---------------------------------------------------------------------------
+# stage 3: flatten into a Circuit
+
+
+@contextmanager
+def _at(loc: Location) -> Iterator[None]:
+    """Give location-less NetlistErrors (from expr, canonical_node) a location."""
+    try:
+        yield
+    except NetlistError as exc:
+        if exc.location is None:
+            raise type(exc)(exc.message, loc) from None
+        raise
+
+
+@dataclass
+class _Ctx:
+    block: _Block
+    path: str  # instance path ("X1.X2"), "" at the top level
+    ports: dict[str, str]  # local port node -> caller's node
+    env: dict[str, float]
+    stack: tuple[_Subckt, ...] = ()
+    local: frozenset[str] = frozenset()  # lower-case element names of this body
+
+    def node(self, tok: _Tok, line: _Line, elem: str) -> str:
+        if tok.kind != "word":
+            raise NetlistError(f"{elem}: expected a node name, got {line.rest_after(tok)!r}", line.loc)
+        n = canonical_node(tok.text)
+        if n == "0":
+            return n
+        if n in self.ports:
+            return self.ports[n]
+        return f"{self.path.lower()}.{n}" if self.path else n
+
+    def name(self, local_name: str) -> str:
+        return f"{local_name[0]}.{self.path}.{local_name}" if self.path else local_name
+
+    def ref(self, local_name: str) -> str:
+        """Name of an element referenced by K/F/H (renamed if defined in this body)."""
+        return self.name(local_name) if local_name.lower() in self.local else local_name
+
+
+_IGNORED_DOT = frozenset({
+    ".op", ".tran", ".dc", ".print", ".plot", ".probe", ".save", ".options", ".option",
+    ".opt", ".temp", ".meas", ".measure", ".model", ".ic", ".nodeset", ".width", ".four",
+})
+
+_NONLINEAR = {
+    "D": "diode", "Q": "bipolar transistor", "M": "MOSFET", "J": "JFET", "Z": "MESFET",
+    "B": "behavioural source", "S": "voltage-controlled switch",
+    "W": "current-controlled switch", "A": "XSPICE code model",
+}
+_DISTRIBUTED = {
+    "T": "lossless transmission line", "O": "lossy transmission line",
+    "U": "uniform RC line", "Y": "transmission line", "P": "coupled multiconductor line",
+}
+
+_TRANSIENT_RE = re.compile(r"(sin|pulse|exp|pwl|sffm|am)\s*(\(.*\))?\Z", re.IGNORECASE)
+
+
+class _Builder:
+    def __init__(self, circuit: Circuit):
+        self.circuit = circuit
+        self.ac_loc: Location | None = None
+        self.instances: dict[str, Location] = {}  # lower-case instance path -> X line
+
+    # -- values ----------------------------------------------------------------
+    def value(self, tok: _Tok, line: _Line, ctx: _Ctx, what: str) -> float:
+        """Element value: a SPICE number or a braced expression."""
+        if tok.kind == "expr":
+            try:
+                return evaluate(tok.text, ctx.env)
+            except NetlistError as exc:
+                raise NetlistError(f"{what}: {exc.message}", line.loc) from None
+        if tok.kind == "word":
+            try:
+                return parse_value(tok.text)
+            except NetlistError:
+                hint = f" (use {{{tok.text}}} for a parameter)" if _IDENT_RE.match(tok.text) else ""
+                raise NetlistError(
+                    f"{what}: expected a number or {{expression}}, got {tok.text!r}{hint}", line.loc
+                ) from None
+        raise NetlistError(f"{what}: expected a value, got {line.rest_after(tok)!r}", line.loc)
+
+    def param_value(self, tok: _Tok, line: _Line, env: Mapping[str, float], what: str) -> float:
+        """Parameter assignment value: braced or bare expression."""
+        if tok.kind not in ("expr", "word"):
+            raise NetlistError(f"{what}: expected a value, got {line.rest_after(tok)!r}", line.loc)
+        try:
+            return evaluate(tok.text, env)
+        except NetlistError as exc:
+            raise NetlistError(f"{what}: {exc.message}", line.loc) from None
+
+    def is_value(self, tok: _Tok) -> bool:
+        if tok.kind == "expr":
+            return True
+        if tok.kind != "word":
+            return False
+        try:
+            parse_value(tok.text)
+            return True
+        except NetlistError:
+            return False
+
+    # -- blocks -------------------------------------------------------------------
+    def expand(self, ctx: _Ctx) -> None:
+        for line in ctx.block.lines:
+            if line.head == ".param":
+                with _at(line.loc):
+                    self.param_line(line, ctx)
+        for line in ctx.block.lines:
+            with _at(line.loc):
+                self.statement(line, ctx)
+
+    def param_line(self, line: _Line, ctx: _Ctx) -> None:
+        pos, pairs = _split_params(line, line.toks[1:], ".param")
+        if pos:
+            raise NetlistError(f".param: expected name=value, got {line.rest_after(pos[0])!r}", line.loc)
+        if not pairs:
+            raise NetlistError(".param: expected name=value", line.loc)
+        for name, tok in pairs:
+            ctx.env[name] = self.param_value(tok, line, ctx.env, f".param {name}")
+
+    def statement(self, line: _Line, ctx: _Ctx) -> None:
+        if line.toks[0].kind != "word":
+            raise NetlistError(f"expected an element or dot-command, got {line.text!r}", line.loc)
+        if line.head.startswith("."):
+            self.dot(line, ctx)
+            return
+        name = line.toks[0].text
+        letter = name[0].upper()
+        handler = getattr(self, f"elem_{letter}", None) if letter.isascii() else None
+        if handler is None:
+            if letter in _NONLINEAR:
+                raise NetlistError(
+                    f"{name}: {_NONLINEAR[letter]} ({letter}) elements are non-linear "
+                    "and not supported in AC analysis", line.loc)
+            if letter in _DISTRIBUTED:
+                raise NetlistError(
+                    f"{name}: {_DISTRIBUTED[letter]} ({letter}) elements are not supported "
+                    "(only lumped linear elements are)", line.loc)
+            raise NetlistError(f"{name}: unknown element type {letter!r}", line.loc)
+        handler(line, ctx, name, line.toks[1:])
+
+    def dot(self, line: _Line, ctx: _Ctx) -> None:
+        head = line.head
+        if head == ".param" or head in _IGNORED_DOT:
+            return
+        if head == ".ac":
+            if ctx.path:
+                raise NetlistError(".ac inside a .subckt", line.loc)
+            self.ac_line(line, ctx)
+        elif head == ".title":
+            if ctx.path:
+                raise NetlistError(".title inside a .subckt", line.loc)
+            self.circuit.title = line.text[len(line.toks[0].text):].strip()
+        elif head == ".lib":
+            raise NetlistError(".lib is not supported (use .include)", line.loc)
+        else:
+            raise NetlistError(f"unsupported dot-command {line.toks[0].text}", line.loc)
+
+    def ac_line(self, line: _Line, ctx: _Ctx) -> None:
+        args = line.toks[1:]
+        usage = ".ac: expected '.ac lin|dec|oct points fstart fstop'"
+        if len(args) != 4 or args[0].kind != "word":
+            raise NetlistError(usage, line.loc)
+        spacing = args[0].text.lower()
+        if spacing not in ("lin", "dec", "oct"):
+            raise NetlistError(f".ac: spacing must be lin, dec or oct, got {args[0].text!r}", line.loc)
+        n = self.value(args[1], line, ctx, ".ac points")
+        f1 = self.value(args[2], line, ctx, ".ac fstart")
+        f2 = self.value(args[3], line, ctx, ".ac fstop")
+        if n != int(n) or n < 1:
+            raise NetlistError(f".ac: number of points must be an integer >= 1, got {n!r}", line.loc)
+        if spacing == "lin" and f1 < 0:
+            raise NetlistError(f".ac: fstart must be >= 0 Hz, got {f1!r}", line.loc)
+        if spacing != "lin" and f1 <= 0:
+            raise NetlistError(f".ac {spacing}: fstart must be > 0 Hz, got {f1!r}", line.loc)
+        if f2 < f1:
+            raise NetlistError(f".ac: fstop ({f2!r}) must be >= fstart ({f1!r})", line.loc)
+        if self.circuit.ac is not None:
+            raise NetlistError(f"only one .ac analysis is supported (first at {self.ac_loc})", line.loc)
+        self.ac_loc = line.loc
+        self.circuit.ac = AcSpec(spacing, int(n), f1, f2, line.loc)
+
+    # -- elements -------------------------------------------------------------------
+    def add(self, element: Element) -> None:
+        self.circuit.add(element)
+
+    @staticmethod
+    def arity(line: _Line, name: str, args: list[_Tok], n: int, usage: str) -> None:
+        if len(args) < n:
+            raise NetlistError(f"{name}: too few fields, expected '{usage}'", line.loc)
+        if len(args) > n:
+            raise NetlistError(
+                f"{name}: unexpected {line.rest_after(args[n])!r} (expected '{usage}')", line.loc)
+
+    def _two_terminal(self, cls: type, what: str, line: _Line, ctx: _Ctx, name: str,
+                      args: list[_Tok]) -> None:
+        self.arity(line, name, args, 3, f"{name[0].upper()}name n1 n2 value")
+        n1, n2 = ctx.node(args[0], line, name), ctx.node(args[1], line, name)
+        v = self.value(args[2], line, ctx, f"{name}: {what}")
+        self.add(cls(ctx.name(name), n1, n2, v, location=line.loc))
+
+    def elem_R(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._two_terminal(Resistor, "resistance", line, ctx, name, args)
+
+    def elem_C(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._two_terminal(Capacitor, "capacitance", line, ctx, name, args)
+
+    def elem_L(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._two_terminal(Inductor, "inductance", line, ctx, name, args)
+
+    def elem_K(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self.arity(line, name, args, 3, "Kname L1 L2 k")
+        for t in args[:2]:
+            if t.kind != "word":
+                raise NetlistError(f"{name}: expected an inductor name, got {line.rest_after(t)!r}", line.loc)
+        k = self.value(args[2], line, ctx, f"{name}: coupling coefficient")
+        self.add(Coupling(ctx.name(name), ctx.ref(args[0].text), ctx.ref(args[1].text), k,
+                          location=line.loc))
+
+    def _source(self, cls: type, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        usage = f"{name[0].upper()}name n+ n- [DC value] [AC mag [phase]]"
+        if len(args) < 2:
+            raise NetlistError(f"{name}: too few fields, expected '{usage}'", line.loc)
+        n1, n2 = ctx.node(args[0], line, name), ctx.node(args[1], line, name)
+        dc = ac = phase = 0.0
+        seen: set[str] = set()
+        k = 2
+        while k < len(args):
+            t = args[k]
+            word = t.text.lower() if t.kind == "word" else ""
+            if k == 2 and self.is_value(t):  # plain "V1 a 0 5": the DC value
+                dc = self.value(t, line, ctx, f"{name}: DC value")
+                seen.add("dc")
+                k += 1
+            elif word in ("dc", "ac") and word not in seen:
+                seen.add(word)
+                k += 1
+                vals: list[float] = []
+                limit = 1 if word == "dc" else 2
+                while k < len(args) and len(vals) < limit and self.is_value(args[k]):
+                    vals.append(self.value(args[k], line, ctx, f"{name}: {word.upper()} value"))
+                    k += 1
+                if word == "dc":
+                    if not vals:
+                        raise NetlistError(f"{name}: DC needs a value", line.loc)
+                    dc = vals[0]
+                else:
+                    ac = vals[0] if vals else 1.0  # SPICE: "AC" alone means magnitude 1
+                    phase = vals[1] if len(vals) > 1 else 0.0
+            elif word and _TRANSIENT_RE.match(word) and "tran" not in seen:
+                # transient waveform: irrelevant for AC analysis, accepted and ignored
+                seen.add("tran")
+                k += 1
+                if "(" not in word:
+                    if k < len(args) and args[k].kind == "word" and args[k].text.startswith("("):
+                        k += 1
+                    else:
+                        raise NetlistError(f"{name}: {t.text.upper()} needs '(...)'", line.loc)
+            else:
+                what = "repeated" if word in seen else "unexpected"
+                raise NetlistError(f"{name}: {what} {line.rest_after(t)!r} (expected '{usage}')", line.loc)
+        self.add(cls(ctx.name(name), n1, n2, dc, ac, phase, location=line.loc))
+
+    def elem_V(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._source(VoltageSource, line, ctx, name, args)
+
+    def elem_I(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._source(CurrentSource, line, ctx, name, args)
+
+    @staticmethod
+    def _reject_nonlinear(line: _Line, name: str, args: list[_Tok], first_after: int) -> None:
+        for t in args[first_after:first_after + 1]:
+            w = t.text.lower()
+            if t.kind == "word" and (w.startswith("poly") or w in ("value", "vol", "cur", "table", "laplace")):
+                raise NetlistError(
+                    f"{name}: {t.text.split('(')[0].upper()} controlled sources are not supported "
+                    "(only linear gains)", line.loc)
+
+    def _vc(self, cls: type, what: str, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._reject_nonlinear(line, name, args, 2)
+        self.arity(line, name, args, 5, f"{name[0].upper()}name n+ n- nc+ nc- {what}")
+        nodes = [ctx.node(t, line, name) for t in args[:4]]
+        g = self.value(args[4], line, ctx, f"{name}: {what}")
+        self.add(cls(ctx.name(name), *nodes, g, location=line.loc))
+
+    def elem_E(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._vc(VCVS, "gain", line, ctx, name, args)
+
+    def elem_G(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._vc(VCCS, "transconductance", line, ctx, name, args)
+
+    def _cc(self, cls: type, what: str, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._reject_nonlinear(line, name, args, 2)
+        self.arity(line, name, args, 4, f"{name[0].upper()}name n+ n- Vsense {what}")
+        n1, n2 = ctx.node(args[0], line, name), ctx.node(args[1], line, name)
+        if args[2].kind != "word":
+            raise NetlistError(f"{name}: expected a voltage source name, got {line.rest_after(args[2])!r}",
+                               line.loc)
+        g = self.value(args[3], line, ctx, f"{name}: {what}")
+        self.add(cls(ctx.name(name), n1, n2, ctx.ref(args[2].text), g, location=line.loc))
+
+    def elem_F(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._cc(CCCS, "gain", line, ctx, name, args)
+
+    def elem_H(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        self._cc(CCVS, "transresistance", line, ctx, name, args)
+
+    def elem_N(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        usage = "Nname p+ p- s+ s- ratio"
+        if len(args) == 7 and args[4].kind == "word" and args[4].text.lower() == "ratio" \
+                and args[5].kind == "=":
+            args = args[:4] + args[6:]
+        self.arity(line, name, args, 5, usage)
+        nodes = [ctx.node(t, line, name) for t in args[:4]]
+        ratio = self.value(args[4], line, ctx, f"{name}: turns ratio")
+        self.add(IdealTransformer(ctx.name(name), *nodes, ratio, location=line.loc))
+
+    def elem_X(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        pos, pairs = _split_params(line, args, name)
+        if not pos:
+            raise NetlistError(f"{name}: expected 'Xname nodes... subckt [p=v ...]'", line.loc)
+        sub_name = pos[-1].text
+        sub = ctx.block.lookup(sub_name.lower())
+        if sub is None:
+            raise NetlistError(f"{name}: unknown subckt {sub_name!r}", line.loc)
+        if sub in ctx.stack:
+            chain = " -> ".join([s.name for s in ctx.stack] + [sub.name])
+            raise NetlistError(f"{name}: recursive subckt {sub.name!r} ({chain})", line.loc)
+        nodes = [ctx.node(t, line, name) for t in pos[:-1]]
+        if len(nodes) != len(sub.ports):
+            raise NetlistError(
+                f"{name}: subckt {sub.name!r} has {len(sub.ports)} port(s) "
+                f"({' '.join(sub.ports)}), got {len(nodes)} node(s)", line.loc)
+        path = f"{ctx.path}.{name}" if ctx.path else name
+        if path.lower() in self.instances:
+            raise NetlistError(
+                f"duplicate instance name {path!r} (first at {self.instances[path.lower()]})", line.loc)
+        self.instances[path.lower()] = line.loc
+        overrides: dict[str, float] = {}
+        for pname, tok in pairs:
+            if pname in overrides:
+                raise NetlistError(f"{name}: parameter {pname!r} given twice", line.loc)
+            overrides[pname] = self.param_value(tok, line, ctx.env, f"{name}: parameter {pname}")
+        declared = {p for p, _ in sub.defaults}
+        for pname in overrides:
+            if pname not in declared:
+                raise NetlistError(f"{name}: subckt {sub.name!r} has no parameter {pname!r}", line.loc)
+        env = dict(ctx.env)
+        for pname, tok in sub.defaults:
+            if pname in overrides:
+                env[pname] = overrides[pname]
+            else:
+                env[pname] = self.param_value(tok, _Line("", sub.loc), env, f".subckt {sub.name}: {pname}")
+        assert sub.body is not None
+        local = frozenset(
+            l.toks[0].text.lower() for l in sub.body.lines
+            if not l.head.startswith(".") and not l.head.startswith("x")
+        )
+        child = _Ctx(sub.body, path, dict(zip(sub.ports, nodes)), env, ctx.stack + (sub,), local)
+        try:
+            self.expand(child)
+        except NetlistError as exc:
+            if getattr(exc, "_instance_noted", False):
+                raise
+            new = type(exc)(f"{exc.message} (in {child.path}, instance of subckt {sub.name!r} "
+                            f"at {line.loc})", exc.location)
+            new._instance_noted = True  # type: ignore[attr-defined]
+            raise new from None
+
+
+def parse(text: str, filename: str | None = None) -> Circuit:
+    """Parse netlist ``text`` into a flat :class:`Circuit`.
+
+    ``filename`` is used in error locations and as the base directory for
+    ``.include``. Raises :class:`NetlistError` with ``Location(file, line)``.
+    """
+    reader = _Reader()
+    stack = (os.path.realpath(filename),) if filename else ()
+    title = reader.read(text, filename, has_title=True, stack=stack)
+    top, _ = _collect(reader.lines, 0, None, None)
+    circuit = Circuit(title)
+    builder = _Builder(circuit)
+    builder.expand(_Ctx(top, "", {}, {}))
+    circuit.resolve_references()
+    return circuit
+
+
+def parse_file(path: str | os.PathLike[str]) -> Circuit:
+    """Read and parse a netlist file (UTF-8)."""
+    name = os.fspath(path)
+    try:
+        text = Path(name).read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise NetlistError(f"cannot read netlist: {exc.strerror or exc}", Location(name)) from None
+    except UnicodeDecodeError as exc:
+        raise NetlistError(f"netlist is not UTF-8 text: {exc}", Location(name)) from None
+    return parse(text, filename=name)
+
+
+# ---------------------------------------------------------------------------
+# writer
+
+_SAFE_NAME_RE = re.compile(r"[^\s=(){},;'\"$]+\Z")
+
+
+def _safe(text: str, what: str) -> str:
+    if not _SAFE_NAME_RE.match(text) or text.startswith(("*", "+", ".")):
+        raise ValueError(f"cannot write {what} {text!r}: it contains characters the netlist syntax reserves")
+    return text
+
+
+def _element_line(e: Element) -> str:
+    letter = type(e).letter
+    if not letter or not e.name[:1].upper() == letter:
+        raise ValueError(
+            f"cannot write element {e.name!r}: a {type(e).__name__} name must start with {letter!r}")
+    name = _safe(e.name, "element name")
+
+    def nodes(*ns: str) -> str:
+        return " ".join(_safe(n, "node name") for n in ns)
+
+    if isinstance(e, (Resistor, Capacitor, Inductor)):
+        return f"{name} {nodes(e.n1, e.n2)} {e.value!r}"
+    if isinstance(e, Coupling):
+        return f"{name} {_safe(e.inductor1, 'inductor name')} {_safe(e.inductor2, 'inductor name')} {e.k!r}"
+    if isinstance(e, (VoltageSource, CurrentSource)):
+        return f"{name} {nodes(e.n1, e.n2)} DC {e.dc!r} AC {e.ac!r} {e.phase!r}"
+    if isinstance(e, (VCVS, VCCS)):
+        return f"{name} {nodes(e.n1, e.n2, e.nc1, e.nc2)} {e.gain!r}"
+    if isinstance(e, (CCCS, CCVS)):
+        return f"{name} {nodes(e.n1, e.n2)} {_safe(e.vsense, 'source name')} {e.gain!r}"
+    if isinstance(e, IdealTransformer):
+        return f"{name} {nodes(e.p1, e.p2, e.s1, e.s2)} {e.ratio!r}"
+    raise ValueError(f"cannot write element {e.name!r} of type {type(e).__name__}")
+
+
+def write(circuit: Circuit) -> str:
+    """Netlist text of ``circuit`` in this dialect; ``parse(write(c)) == c``.
+
+    Values are written with ``repr(float)``, so they survive exactly. Raises
+    ``ValueError`` for circuits built in code whose names cannot be written (a
+    name not starting with its element letter, or containing blanks or
+    ``= ( ) { } , ; ' " $``). A title with line breaks is joined into one line.
+    """
+    title = " ".join(circuit.title.splitlines())
+    lines = [title]
+    lines += [_element_line(e) for e in circuit]
+    if circuit.ac is not None:
+        a = circuit.ac
+        lines.append(f".ac {a.spacing} {a.points} {float(a.fstart)!r} {float(a.fstop)!r}")
+    lines.append(".end")
+    return "\n".join(lines) + "\n"
