@@ -172,6 +172,14 @@ def _series(x: np.ndarray, start: int, sign: float, scale: float, terms: int = 1
     return out
 
 
+def _one_minus_cos_cosh(x: np.ndarray, terms: int = 10) -> np.ndarray:
+    """1 − cos x·cosh x = −Σ_{n≥1} (−4)^n x^(4n)/(4n)! without cancellation (small x)."""
+    out = np.zeros_like(x)
+    for n in range(1, terms + 1):
+        out = out - (-4.0) ** n * x ** (4 * n) / math.factorial(4 * n)
+    return out
+
+
 def _element_functions(lam: np.ndarray):
     """The six combinations of circular and hyperbolic functions, and δ = 1 − cos·cosh.
 
@@ -198,7 +206,7 @@ def _element_functions(lam: np.ndarray):
             2.0 * _series(x, 2, 1.0, 1.0),         # cosh − cos
             4.0 * _series(x, 3, -1.0, 4.0),        # sin cosh − cos sinh
             2.0 * _series(x, 3, 1.0, 1.0),         # sinh − sin
-            -(_series(x, 0, -1.0, 4.0) - 1.0),     # 1 − cos cosh = −Σ_{n≥1} (−4)^n x^(4n)/(4n)!
+            _one_minus_cos_cosh(x),                # 1 − cos cosh = −Σ_{n≥1} (−4)^n x^(4n)/(4n)!
         )
         for r, v in zip(res, vals):
             r[small] = v
