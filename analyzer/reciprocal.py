@@ -1,0 +1,856 @@
+"""Fast path for lossless reciprocal networks: the real symmetric pencil K − ω²M.
+
+A network of capacitors, inductors (with ``K`` couplings), ideal transformers and
+independent current sources is lossless and reciprocal. Written in *flux* node
+variables φ (volt-seconds, v = jω·φ) its nodal equations are real and symmetric::
+
+    (Γ − ω²·C_n)·φ + B·I_x = i          Bᵀ·φ = 0
+
+with C_n the nodal capacitance matrix (F), Γ = A_L·L⁻¹·A_Lᵀ (1/H, mutuals included),
+B the transformer / short constraint columns and I_x their currents (Lagrange
+multipliers). The constraints are eliminated by a congruence φ = T·q with T a
+sparse basis of null(Bᵀ): one *pivot* node per constraint is expressed through the
+others. What is left is ``(K − ω²M)·q = Tᵀ·i`` with K = TᵀΓT = GᵀG and M = TᵀC_nT,
+real symmetric positive semi-definite; for the beam analog the pivots are the
+rotation nodes a_k and K is the pentadiagonal stiffness of the station nodes.
+
+Accuracy. Forming K squares the conditioning (a fourth difference for a beam: κ ~ N⁴,
+so ε·κ ≈ 1e-5 for the lowest mode at 2,000 sections and O(1) at 20,000). K and M are
+therefore exported, but every solve and every inertia count here works with the
+*first-order* form, the symmetric matrix (size n_L + n)::
+
+    H(ω) = [[ω·I, G], [Gᵀ, ω·M]]         G = R⁻¹·A_Lᵀ·T, L = R·Rᵀ,
+
+whose Schur complement is −(K − ω²M)/ω; its conditioning is ~N² like the MNA
+system's. Sylvester's law gives the eigenvalue count: #neg H(ω) = #{λ > ω²}.
+
+Massless degrees of freedom (rows of M that are zero, e.g. the node between a
+shear inductor and a transformer winding) are allowed: H(ω) handles them directly,
+and the small dense eigen path condenses them statically (Schur complement). A
+massless block that is singular (a node held by nothing) or a mass matrix that is
+singular without zero rows makes :func:`reciprocal_form` return ``None``.
+
+Conventions: frequencies in Hz on the API (ω = 2πf rad/s inside); arrays over
+frequency have frequency as the leading axis.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .circuit import (
+    CCCS,
+    VCVS,
+    Capacitor,
+    Circuit,
+    Coupling,
+    CurrentSource,
+    IdealTransformer,
+    Inductor,
+    VoltageSource,
+    canonical_node,
+)
+from .errors import AnalyzerError, SingularCircuitError
+
+__all__ = ["ReciprocalForm", "reciprocal_form"]
+
+#: relative tolerance for matching the gains of an E/F/0 V transformer triple
+_TRIPLE_RTOL = 1e-9
+#: below this many DOFs the eigenproblem is solved densely
+DENSE_EIG_N = 200
+#: below this many unknowns of H a sweep is one batched dense solve
+DENSE_SWEEP_N = 120
+#: modal superposition for sweeps when n <= MODAL_N and points >= MODAL_POINTS_PER_DOF * n
+MODAL_N = 200
+MODAL_POINTS_PER_DOF = 2
+#: largest half-bandwidth of H for which the LAPACK banded solver is used per point
+BAND_MAX = 64
+#: at most this many eigenvalues per shift-invert Lanczos run (spectrum slicing)
+SLICE_MAX = 48
+#: memory budget for one batch of dense (F, N, N) matrices or (F, n) solutions, bytes
+_BATCH_BYTES = 64 * 2**20
+
+
+# --------------------------------------------------------------------------------------
+# recognition of the circuit
+# --------------------------------------------------------------------------------------
+@dataclass
+class _Parts:
+    """The circuit split into the pieces the reciprocal form is built from."""
+
+    caps: list[Capacitor] = field(default_factory=list)
+    inductors: list[Inductor] = field(default_factory=list)
+    couplings: list[Coupling] = field(default_factory=list)
+    # constraint rows: (name, {node: coefficient}) meaning Σ coeff·φ(node) = 0
+    constraints: list[tuple[str, dict[str, float]]] = field(default_factory=list)
+    sources: list[CurrentSource] = field(default_factory=list)
+
+
+def _current_terminals(e) -> tuple[str, ...]:
+    """Terminals through which ``e`` carries current (control nodes excluded)."""
+    if isinstance(e, IdealTransformer):
+        return (e.p1, e.p2, e.s1, e.s2)
+    return (e.n1, e.n2)
+
+
+def _transformer_row(p1: str, p2: str, s1: str, s2: str, n: float) -> dict[str, float]:
+    """Constraint V(p1,p2) − n·V(s1,s2) = 0; also the KCL column of the primary current."""
+    row: dict[str, float] = {}
+    for node, c in ((p1, 1.0), (p2, -1.0), (s1, -n), (s2, n)):
+        if node != "0":
+            row[node] = row.get(node, 0.0) + c
+    return {k: v for k, v in row.items() if v != 0.0}
+
+
+def _split(circuit: Circuit) -> _Parts | None:
+    """Classify the elements; ``None`` if any is lossy or not reciprocal.
+
+    E sources are accepted only as part of an ``E``/0 V ``V``/``F`` triple that is an
+    ideal transformer (the way :mod:`analyzer.spice` exports ``N``): the E source
+    is in series with the 0 V source through a node ``mid`` touched by nothing else,
+    and the F source drives −ratio × the primary current into the E's control pair.
+    """
+    parts = _Parts()
+    vsrc: dict[str, VoltageSource] = {}
+    es: list[VCVS] = []
+    fs: list[CCCS] = []
+    count: dict[str, int] = {}
+    for e in circuit:
+        t = type(e)
+        if t is Coupling:
+            parts.couplings.append(e)
+            continue
+        for node in _current_terminals(e):
+            count[node] = count.get(node, 0) + 1
+        if t is Capacitor:
+            parts.caps.append(e)
+        elif t is Inductor:
+            parts.inductors.append(e)
+        elif t is IdealTransformer:
+            parts.constraints.append((e.name, _transformer_row(e.p1, e.p2, e.s1, e.s2, e.ratio)))
+        elif t is CurrentSource:
+            parts.sources.append(e)
+        elif t is VoltageSource:
+            if e.phasor != 0:
+                return None  # a voltage drive: not handled by the fast path
+            vsrc[e.key] = e
+        elif t is VCVS:
+            es.append(e)
+        elif t is CCCS:
+            fs.append(e)
+        else:  # resistors, G, H, anything unknown
+            return None
+
+    sensed: dict[str, int] = {}
+    for f in fs:
+        sensed[f.vsense.lower()] = sensed.get(f.vsense.lower(), 0) + 1
+    used_e: set[str] = set()
+    for f in fs:
+        v = vsrc.get(f.vsense.lower())
+        if v is None or sensed[v.key] != 1 or v.n1 == v.n2:
+            return None
+        match = None
+        for e in es:
+            if e.key in used_e or e.n1 == e.n2 or e.nc1 == e.nc2:
+                continue
+            for mid in {e.n1, e.n2} & {v.n1, v.n2}:
+                if mid == "0" or count.get(mid, 0) != 2:
+                    continue
+                # s: I_E = s·I_V through the series pair (both currents flow n1 → n2)
+                s = 1.0 if (mid == e.n2) == (mid == v.n1) else -1.0
+                if (f.n1, f.n2) == (e.nc1, e.nc2):
+                    want = -e.gain
+                elif (f.n1, f.n2) == (e.nc2, e.nc1):
+                    want = e.gain
+                else:
+                    continue
+                if abs(f.gain * s - want) <= _TRIPLE_RTOL * abs(e.gain):
+                    match = e
+                    break
+            if match is not None:
+                break
+        if match is None:
+            return None
+        used_e.add(match.key)
+        # the E becomes the transformer constraint; its branch current carries the
+        # secondary current −ratio·I_E that the F source delivers
+        parts.constraints.append(
+            (match.name, _transformer_row(match.n1, match.n2, match.nc1, match.nc2, match.gain))
+        )
+    if len(used_e) != len(es):
+        return None  # an E that is not half of a transformer
+    for v in vsrc.values():  # 0 V sources (sensing or not) are shorts
+        row: dict[str, float] = {}
+        for node, c in ((v.n1, 1.0), (v.n2, -1.0)):
+            if node != "0":
+                row[node] = row.get(node, 0.0) + c
+        parts.constraints.append((v.name, row))
+    return parts
+
+
+# --------------------------------------------------------------------------------------
+# elimination of the constraints
+# --------------------------------------------------------------------------------------
+def _choose_pivots(rows: list[dict[int, float]], n_nodes: int, has_mass: np.ndarray,
+                   degree: np.ndarray) -> list[int] | None:
+    """One pivot node per constraint row, chosen level by level so B_P is triangular.
+
+    Level 1 takes every row that owns a *private* node (one that occurs in no other
+    row); eliminating it creates no dependency between rows. Later levels repeat this
+    among the rows left, so a row's expression only refers to pivots of later levels
+    (back substitution). Among a row's private nodes a massless one is preferred (M
+    stays diagonal), then one touching fewer elements (less fill), then the largest
+    coefficient. A level with no private node at all (a cycle) takes one row and the
+    node in fewest rows. Returns the pivot of each row (same order as ``rows``).
+    """
+    m = len(rows)
+    cnt = np.zeros(n_nodes, dtype=int)
+    for row in rows:
+        for j in row:
+            cnt[j] += 1
+    alive = list(range(m))
+    chosen = np.zeros(n_nodes, bool)
+    pivot = [-1] * m
+    while alive:
+        picks = []
+        for r in alive:
+            cands = [j for j in rows[r] if cnt[j] == 1 and not chosen[j]]
+            if cands:
+                j = min(cands, key=lambda j: (bool(has_mass[j]), degree[j], -abs(rows[r][j])))
+                picks.append((r, j))
+        if not picks:  # a cycle: no row owns a private node
+            r = min(alive, key=lambda r: len(rows[r]))
+            cands = [j for j in rows[r] if not chosen[j]]
+            if not cands:
+                return None
+            picks = [(r, min(cands, key=lambda j: (cnt[j], bool(has_mass[j]), -abs(rows[r][j]))))]
+        done = set()
+        for r, j in picks:
+            pivot[r] = j
+            chosen[j] = True
+            done.add(r)
+            for k in rows[r]:
+                cnt[k] -= 1
+        alive = [r for r in alive if r not in done]
+    return pivot
+
+
+def _null_basis(Bt: sp.csr_matrix, pivot: list[int], n_nodes: int) -> tuple[sp.csr_matrix, np.ndarray] | None:
+    """Sparse T (n_nodes, n_free) with Bᵀ·T = 0, and the free node indices.
+
+    φ_P = X·φ_F with X = −B_P⁻¹·B_F. With the pivot order of :func:`_choose_pivots`
+    B_P is a permuted triangular matrix, so the fixed-point iteration
+    X ← D⁻¹·(−B_F − N·X) (D its diagonal, N the rest) is exact after as many sweeps
+    as the dependency chain is long; a general sparse solve is the fallback.
+    """
+    m = Bt.shape[0]
+    P = np.asarray(pivot)
+    free = np.setdiff1d(np.arange(n_nodes), P)
+    Bp = Bt[:, P].tocsr()
+    Bf = Bt[:, free].tocsr()
+    d = Bp.diagonal()
+    if np.any(d == 0):
+        return None
+    Dinv = sp.diags(1.0 / d)
+    N = (Bp - sp.diags(d)).tocsr()
+    N.eliminate_zeros()
+    X = (-(Dinv @ Bf)).tocsr()
+    if N.nnz:
+        rhs = X
+        for _ in range(64):
+            Xn = (rhs - Dinv @ (N @ X)).tocsr()
+            Xn.eliminate_zeros()
+            diff = Xn - X
+            X = Xn
+            if diff.nnz == 0 or not np.any(diff.data):
+                break
+        else:
+            from scipy.sparse.linalg import splu
+
+            try:
+                lu = splu(Bp.tocsc())
+            except RuntimeError:
+                return None
+            if m * free.size > 2e7:
+                return None
+            X = sp.csr_matrix(lu.solve(-Bf.toarray()))
+            X.data[np.abs(X.data) < 1e-15 * max(1.0, np.abs(X.data).max(initial=0))] = 0
+            X.eliminate_zeros()
+    Tc = sp.vstack([X, sp.identity(free.size, format="csr")]).tocoo()
+    rows_map = np.concatenate([P, free])
+    T = sp.csr_matrix((Tc.data, (rows_map[Tc.row], Tc.col)), shape=(n_nodes, free.size))
+    return T, free
+
+
+def _inductance_factor(parts: _Parts, node_index: dict[str, int], n_nodes: int) -> sp.csr_matrix | None:
+    """G_node = R⁻¹·A_Lᵀ with L = R·Rᵀ (Cholesky of the inductance matrix), (n_L, n_nodes).
+
+    Γ = A_L·L⁻¹·A_Lᵀ = G_nodeᵀ·G_node. ``None`` when L is not positive definite
+    (|k| = 1 or an inconsistent set of couplings).
+    """
+    inds = parts.inductors
+    nl = len(inds)
+    idx = {e.key: k for k, e in enumerate(inds)}
+    r, c, v = [], [], []
+    for k, e in enumerate(inds):
+        for node, s in ((e.n1, 1.0), (e.n2, -1.0)):
+            if node != "0":
+                r.append(k)
+                c.append(node_index[node])
+                v.append(s)
+    At = sp.csr_matrix((v, (r, c)), shape=(nl, n_nodes))  # A_Lᵀ; repeated entries add up
+    Lval = np.array([e.value for e in inds], dtype=float)
+    if not parts.couplings:
+        return (sp.diags(1.0 / np.sqrt(Lval)) @ At).tocsr()
+    # coupled groups: connected components of the coupling graph
+    from scipy.sparse.csgraph import connected_components
+
+    ci = [idx[k.inductor1.lower()] for k in parts.couplings]
+    cj = [idx[k.inductor2.lower()] for k in parts.couplings]
+    mv = [k.mutual for k in parts.couplings]
+    Lm = sp.csr_matrix((mv, (ci, cj)), shape=(nl, nl))
+    Lm = (Lm + Lm.T + sp.diags(Lval)).tocsr()
+    ncomp, label = connected_components(Lm, directed=False)
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(ncomp + 1))
+    ri, rj, rv = [], [], []
+    for g in range(ncomp):
+        members = order[bounds[g]:bounds[g + 1]]
+        if members.size == 1:
+            k = members[0]
+            ri.append(k)
+            rj.append(k)
+            rv.append(1.0 / math.sqrt(Lval[k]))
+            continue
+        blk = Lm[members][:, members].toarray()
+        try:
+            R = np.linalg.cholesky(blk)
+        except np.linalg.LinAlgError:
+            return None
+        if np.min(np.abs(np.diag(R))) <= 1e-12 * np.max(np.abs(np.diag(R))):
+            return None
+        Rinv = np.linalg.inv(R)
+        a, b = np.meshgrid(members, members, indexing="ij")
+        ri.extend(a.ravel())
+        rj.extend(b.ravel())
+        rv.extend(Rinv.ravel())
+    Rinv = sp.csr_matrix((rv, (ri, rj)), shape=(nl, nl))
+    return (Rinv @ At).tocsr()
+
+
+def _symmetric_band(A: sp.spmatrix) -> int:
+    A = A.tocoo()
+    return int(np.max(np.abs(A.row - A.col), initial=0))
+
+
+def _neg_pivots(A: sp.spmatrix) -> int | None:
+    """Negative eigenvalue count of symmetric ``A`` by an LDLᵀ without pivoting.
+
+    Sylvester's law of inertia: the signs of the pivots of A = L·D·Lᵀ are the signs
+    of A's eigenvalues. SuperLU is run in natural order with diagonal pivots only, so
+    its U has D on the diagonal; ``None`` when it had to pivot off the diagonal or a
+    pivot is exactly zero (A singular).
+    """
+    from scipy.sparse.linalg import splu
+
+    n = A.shape[0]
+    if n == 0:
+        return 0
+    try:
+        lu = splu(sp.csc_matrix(A), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                  options=dict(SymmetricMode=True))
+    except RuntimeError:
+        return None
+    ident = np.arange(n)
+    if not (np.array_equal(lu.perm_r, ident) and np.array_equal(lu.perm_c, ident)):
+        return None
+    d = lu.U.diagonal()
+    if np.any(d == 0) or not np.all(np.isfinite(d)):
+        return None
+    return int(np.count_nonzero(d < 0))
+
+
+def _band_storage(A: sp.spmatrix, bw: int) -> np.ndarray:
+    """LAPACK general-band storage for ?gbsv with kl = ku = bw: (3·bw + 1, N)."""
+    A = A.tocoo()
+    ab = np.zeros((3 * bw + 1, A.shape[0]))
+    np.add.at(ab, (2 * bw + A.row - A.col, A.col), A.data)
+    return ab
+
+
+# --------------------------------------------------------------------------------------
+# the form
+# --------------------------------------------------------------------------------------
+class ReciprocalForm:
+    """Real symmetric form ``(K − ω²M)·q = Tᵀ·i`` of a lossless reciprocal circuit.
+
+    Attributes
+    ----------
+    K, M : scipy.sparse (n, n) real symmetric positive semi-definite.
+        K in 1/H (= GᵀG), M in F; banded after reverse Cuthill–McKee ordering.
+    T : scipy.sparse (n_nodes, n), dimensionless: node flux φ = T·q.
+    G : scipy.sparse (n_L, n), 1/√H: the inductive factor, K = GᵀG.
+    nodes : list[str], the circuit's non-ground nodes (rows of T).
+    load : (n,) complex, Tᵀ·i in A: the circuit's own current sources.
+    massless : (n,) bool, DOFs with a zero row in M.
+    """
+
+    def __init__(self, K, M, T, G, nodes, load):
+        self.K: sp.csr_matrix = K
+        self.M: sp.csr_matrix = M
+        self.T: sp.csr_matrix = T
+        self.G: sp.csr_matrix = G
+        self.nodes: list[str] = nodes
+        self.load: np.ndarray = load
+        self.n: int = K.shape[0]
+        self.n_l: int = G.shape[0]
+        self.node_index = {nd: i for i, nd in enumerate(nodes)}
+        self.massless = M.diagonal() == 0
+        self.n_massive = int(np.count_nonzero(~self.massless))
+        self.m_diagonal = (M - sp.diags(M.diagonal())).count_nonzero() == 0
+        self._build_h()
+        self._modal_cache = None
+        #: (found, expected) eigenvalue counts of the last :meth:`eigen` call
+        self.last_certificate: tuple[int, int] | None = None
+
+    # ---- H(ω) = H0 + ω·H1 --------------------------------------------------------------
+    def _build_h(self) -> None:
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+        nl, n = self.n_l, self.n
+        H0 = sp.bmat([[sp.csr_matrix((nl, nl)), self.G], [self.G.T, sp.csr_matrix((n, n))]], format="csr")
+        H1 = sp.block_diag([sp.identity(nl), self.M], format="csr")
+        pattern = (abs(H0) + abs(H1)).tocsr()
+        perm = reverse_cuthill_mckee(pattern, symmetric_mode=True) if pattern.shape[0] else np.arange(0)
+        self._hperm = perm  # H-ordered position -> [y; q] index
+        self._H0 = H0[perm][:, perm].tocsc()
+        self._H1 = H1[perm][:, perm].tocsc()
+        self._hbw = max(_symmetric_band(self._H0), _symmetric_band(self._H1))
+        inv = np.empty_like(perm)
+        inv[perm] = np.arange(perm.size)
+        self._q_pos = inv[nl:]  # position of q_j in H order
+        self._ab = None
+
+    def _H(self, omega: float) -> sp.csc_matrix:
+        return (self._H0 + omega * self._H1).tocsc()
+
+    # ---- counts ------------------------------------------------------------------------
+    def count_below(self, f_hz: float) -> int:
+        """Number of eigenvalues of K − ω²M with frequency below ``f_hz`` (Hz), exactly.
+
+        Sylvester's law on the first-order matrix H(ω): #neg = #{λ > ω²}, so the
+        count is n − #neg(H(ω)). Rigid-body modes (0 Hz) count for any f > 0.
+        """
+        f = float(f_hz)
+        if not f > 0:
+            return 0
+        if math.isinf(f):
+            return self.n_massive
+        omega = 2 * math.pi * f
+        for k in range(4):  # nudge off an exact eigenvalue / zero pivot
+            neg = _neg_pivots(self._H(omega * (1 + 1e-12 * k * (k + 1))))
+            if neg is not None:
+                return self.n - neg
+        if self.n + self.n_l <= 3000:
+            from scipy.linalg import eigvalsh
+
+            return self.n - int(np.count_nonzero(eigvalsh(self._H(omega).toarray()) < 0))
+        raise AnalyzerError(f"inertia count failed at {f:.6g} Hz")
+
+    def _lambda_upper(self) -> float:
+        """An ω² above every finite eigenvalue (found by doubling with counts)."""
+        d = self.M.diagonal()
+        kd = self.K.diagonal()
+        mass = d > 0
+        lam = float(np.max(kd[mass] / d[mass], initial=1.0)) if mass.any() else 1.0
+        lam = max(lam, 1e-300)
+        for _ in range(200):
+            if self.count_below(math.sqrt(lam) / (2 * math.pi)) >= self.n_massive:
+                return lam
+            lam *= 4.0
+        raise AnalyzerError("could not bound the spectrum")
+
+    # ---- eigen -------------------------------------------------------------------------
+    def eigen(self, fmin_hz: float, fmax_hz: float, *, vectors: bool = True,
+              normalize: str = "max") -> tuple[np.ndarray, np.ndarray | None]:
+        """All natural frequencies in ``[fmin_hz, fmax_hz)`` (Hz) and their node shapes.
+
+        Returns ``(freq_hz (k,), node_shapes (k, n_nodes))``, ascending. A node shape is
+        the real vector T·q; the node voltages of the mode are jω·T·q, i.e. ∝ T·q.
+        ``normalize="max"``: each row scaled to max |entry| = 1, largest entry positive;
+        ``"mass"``: qᵀMq = 1 (shapes in V·s per √F). Rigid-body modes come out at
+        (numerically) 0 Hz. Completeness: the number found is checked against
+        :meth:`count_below` at both ends (stored in ``last_certificate``).
+        """
+        if not fmax_hz >= fmin_hz:
+            raise ValueError(f"need fmin <= fmax, got {fmin_hz!r}, {fmax_hz!r}")
+        lo = (2 * math.pi * max(fmin_hz, 0.0)) ** 2
+        c_lo = self.count_below(fmin_hz)
+        c_hi = self.count_below(fmax_hz)
+        expected = c_hi - c_lo
+        if expected == 0:
+            self.last_certificate = (0, 0)
+            return np.zeros(0), (np.zeros((0, len(self.nodes))) if vectors else None)
+        hi = (2 * math.pi * fmax_hz) ** 2 if math.isfinite(fmax_hz) else self._lambda_upper()
+        if self.n <= DENSE_EIG_N:
+            lam, Q = self._dense_modes()
+            keep = (lam >= lo) & (lam < hi)
+            lam, Q = lam[keep], Q[:, keep]
+        else:
+            lam, Q = self._slice(lo, hi, c_lo, c_hi, vectors, depth=0)
+            o = np.argsort(lam)
+            lam, Q = lam[o], (Q[:, o] if Q is not None else None)
+        self.last_certificate = (lam.size, expected)
+        if lam.size != expected:
+            warnings.warn(
+                f"eigenvalue count {lam.size} differs from the inertia count {expected} "
+                f"in [{fmin_hz:g}, {fmax_hz:g}) Hz (an eigenvalue at a band edge?)",
+                RuntimeWarning, stacklevel=2,
+            )
+        freq = np.sqrt(np.maximum(lam, 0.0)) / (2 * math.pi)
+        if not vectors:
+            return freq, None
+        shapes = np.asarray((self.T @ Q).T) if Q.size else np.zeros((0, len(self.nodes)))
+        if normalize == "max":
+            idx = np.argmax(np.abs(shapes), axis=1)
+            peak = shapes[np.arange(shapes.shape[0]), idx]
+            peak[peak == 0] = 1.0
+            shapes = shapes / peak[:, None]
+        elif normalize != "mass":
+            raise ValueError(f"normalize must be 'max' or 'mass', got {normalize!r}")
+        return freq, shapes
+
+    def _dense_modes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every finite eigenpair, densely: λ (k,) rad²/s², Q (n, k) M-orthonormal.
+
+        Massless DOFs are condensed statically: Kc = K_mm − K_mw·K_ww⁻¹·K_wm.
+        """
+        from scipy.linalg import eigh, solve
+
+        K, M = self.K.toarray(), self.M.toarray()
+        m, w = ~self.massless, self.massless
+        Kc = K[np.ix_(m, m)]
+        S = None
+        if w.any():
+            S = -solve(K[np.ix_(w, w)], K[np.ix_(w, m)], assume_a="pos")
+            Kc = Kc + K[np.ix_(m, w)] @ S
+        lam, psi = eigh(Kc, M[np.ix_(m, m)])
+        Q = np.zeros((self.n, lam.size))
+        Q[m] = psi
+        if S is not None:
+            Q[w] = S @ psi
+        lam = np.where(np.abs(lam) <= 1e-12 * max(abs(lam).max(initial=0), 1e-300), 0.0, lam)
+        return lam, Q
+
+    def _opinv(self, sigma: float):
+        """(K − σM)⁻¹ as a LinearOperator, through one sparse LU of H(√σ), σ > 0."""
+        from scipy.sparse.linalg import LinearOperator, splu
+
+        omega = math.sqrt(sigma)
+        lu = splu(self._H(omega))
+        nh = self.n + self.n_l
+        qpos = self._q_pos
+
+        def solve(x):
+            x = np.asarray(x).reshape(self.n, -1)
+            rhs = np.zeros((nh, x.shape[1]), dtype=np.result_type(x, float))
+            rhs[qpos] = -x
+            z = lu.solve(rhs) if np.isrealobj(rhs) else lu.solve(rhs.real) + 1j * lu.solve(rhs.imag)
+            return (z[qpos] / omega).reshape(x.shape if x.shape[1] > 1 else (-1,))
+
+        return LinearOperator((self.n, self.n), matvec=solve, matmat=solve, dtype=float)
+
+    def _slice(self, lo: float, hi: float, c_lo: int, c_hi: int, vectors: bool, depth: int):
+        """Eigenpairs with λ in [lo, hi) by shift-invert Lanczos, split by inertia counts."""
+        from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+        cnt = c_hi - c_lo
+        empty = (np.zeros(0), np.zeros((self.n, 0)) if vectors else None)
+        if cnt <= 0:
+            return empty
+
+        def split():
+            mid = 0.5 * (lo + hi)
+            c_mid = self.count_below(math.sqrt(mid) / (2 * math.pi))
+            a = self._slice(lo, mid, c_lo, c_mid, vectors, depth + 1)
+            b = self._slice(mid, hi, c_mid, c_hi, vectors, depth + 1)
+            lam = np.concatenate([a[0], b[0]])
+            Q = np.hstack([a[1], b[1]]) if vectors else None
+            return lam, Q
+
+        if cnt > SLICE_MAX and depth < 60:
+            return split()
+        sigma = 0.5 * (lo + hi)
+        k = min(cnt + 2, self.n - 1)
+        try:
+            res = eigsh(self.K, k=k, M=self.M, sigma=sigma, OPinv=self._opinv(sigma), which="LM",
+                        return_eigenvectors=vectors, ncv=min(self.n, max(2 * k + 1, 20)),
+                        tol=0.0, v0=np.random.default_rng(12345).standard_normal(self.n))
+        except (ArpackNoConvergence, RuntimeError):
+            if depth < 60 and hi > lo:
+                return split()
+            raise
+        lam, Q = (res if vectors else (res, None))
+        keep = (lam >= lo) & (lam < hi)
+        lam = lam[keep]
+        Q = Q[:, keep] if vectors else None
+        if lam.size != cnt and depth < 60 and (hi - lo) > 1e-13 * hi:
+            return split()
+        # rigid-body modes: exact zero within the accuracy of the shifted solve
+        lam = np.where(np.abs(lam) <= 1e-10 * sigma, 0.0, lam)
+        return lam, Q
+
+    # ---- sweep -------------------------------------------------------------------------
+    def _probe_matrix(self, probes: list[str] | None) -> sp.csr_matrix:
+        if probes is None:
+            return self.T
+        rows, keep = [], []
+        for p in probes:
+            name = canonical_node(p)
+            if name == "0":
+                rows.append(0)
+                keep.append(0.0)
+                continue
+            if name not in self.node_index:
+                raise KeyError(f"no node named {p!r}")
+            rows.append(self.node_index[name])
+            keep.append(1.0)
+        Sel = sp.csr_matrix((keep, (np.arange(len(rows)), rows)), shape=(len(rows), len(self.nodes)))
+        return (Sel @ self.T).tocsr()
+
+    def sweep(self, freq_hz: np.ndarray, probes: list[str] | None = None,
+              method: str = "auto") -> np.ndarray:
+        """Node voltages (V) driven by the circuit's own current sources.
+
+        v(ω) = jω·T·(K − ω²M)⁻¹·Tᵀ·i at each frequency of ``freq_hz`` (F,) Hz.
+        Returns (F, P) complex for ``probes`` (node names; default every node, in
+        ``nodes`` order). ``method``: ``"direct"`` solves H(ω) at each point (LAPACK
+        banded LU, or one batched dense solve for small circuits), ``"modal"``
+        superposes the full set of modes (exact, O(F·modes·P)), ``"auto"`` picks
+        modal for long sweeps of small circuits.
+        """
+        f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
+        omega = 2 * math.pi * f
+        Tp = self._probe_matrix(probes)
+        out = np.zeros((f.size, Tp.shape[0]), dtype=complex)
+        if f.size == 0:
+            return out
+        if np.any(omega < 0) or not np.all(np.isfinite(omega)):
+            raise ValueError("frequencies must be finite and >= 0")
+        dc = omega == 0
+        if dc.any():
+            self._check_dc()  # v = jω·x = 0 when K is nonsingular
+        ac = ~dc
+        if method == "auto":
+            method = "modal" if (self.n <= MODAL_N and f.size >= MODAL_POINTS_PER_DOF * self.n) else "direct"
+        if method == "modal":
+            out[ac] = self._sweep_modal(omega[ac], Tp)
+        elif method == "direct":
+            out[ac] = self._sweep_direct(omega[ac], Tp)
+        else:
+            raise ValueError(f"method must be 'auto', 'direct' or 'modal', got {method!r}")
+        if not np.all(np.isfinite(out)):
+            bad = np.argmax(~np.all(np.isfinite(out), axis=1))
+            raise SingularCircuitError(f"the circuit is singular at {f[bad]:.6g} Hz (a resonance)")
+        return out
+
+    def _check_dc(self) -> None:
+        from scipy.sparse.linalg import splu
+
+        try:
+            splu(self.K.tocsc())
+        except RuntimeError:
+            raise SingularCircuitError(
+                "the circuit is singular at 0 Hz (a free, rigid-body mode of the network)"
+            ) from None
+
+    def _rhs(self) -> np.ndarray:
+        """Right-hand side [0; −Tᵀi] in H order, as two real columns (re, im): (N_H, 2)."""
+        b = np.zeros((self.n + self.n_l, 2))
+        b[self._q_pos, 0] = -self.load.real
+        b[self._q_pos, 1] = -self.load.imag
+        return b
+
+    def _sweep_direct(self, omega: np.ndarray, Tp: sp.csr_matrix) -> np.ndarray:
+        """Solve H(ω)·[y; z] = [0; −Tᵀi] at every ω; z = ω·q, v = j·T·z.  (F, P) complex."""
+        nh, F = self.n + self.n_l, omega.size
+        b = self._rhs()
+        TpT = Tp.T.tocsr()  # (n, P)
+        out = np.empty((F, Tp.shape[0]), dtype=complex)
+        if nh <= DENSE_SWEEP_N:
+            H0, H1 = self._H0.toarray(), self._H1.toarray()
+            batch = max(1, _BATCH_BYTES // (8 * nh * nh))
+            for s in range(0, F, batch):
+                w = omega[s:s + batch]
+                A = H0[None] + w[:, None, None] * H1[None]
+                try:
+                    z = np.linalg.solve(A, np.broadcast_to(b, (w.size,) + b.shape))
+                except np.linalg.LinAlgError:
+                    raise SingularCircuitError("the circuit is singular at a sweep frequency "
+                                               "(exactly a resonance)") from None
+                zq = z[:, self._q_pos, 0] + 1j * z[:, self._q_pos, 1]  # (f, n)
+                out[s:s + batch] = 1j * np.asarray(TpT.T @ zq.T).T
+            return out
+        batch = max(1, _BATCH_BYTES // (16 * self.n))
+        zq = np.empty((min(batch, F), self.n), dtype=complex)
+        if self._hbw <= BAND_MAX:
+            from scipy.linalg.lapack import dgbsv
+
+            if self._ab is None:
+                self._ab = (_band_storage(self._H0, self._hbw), _band_storage(self._H1, self._hbw))
+            ab0, ab1 = self._ab
+            kl = self._hbw
+            buf = np.empty_like(ab0, order="F")
+            for s in range(0, F, batch):
+                w = omega[s:s + batch]
+                for i, wi in enumerate(w):
+                    np.multiply(ab1, wi, out=buf)
+                    buf += ab0
+                    _, _, x, info = dgbsv(kl, kl, buf, b, overwrite_ab=1)
+                    if info != 0:
+                        raise SingularCircuitError(
+                            f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)")
+                    zq[i] = x[self._q_pos, 0] + 1j * x[self._q_pos, 1]
+                out[s:s + w.size] = 1j * (zq[:w.size] @ TpT)
+            return out
+        from scipy.sparse.linalg import splu
+
+        for s in range(0, F, batch):
+            w = omega[s:s + batch]
+            for i, wi in enumerate(w):
+                try:
+                    x = splu(self._H(wi)).solve(b)
+                except RuntimeError:
+                    raise SingularCircuitError(
+                        f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)") from None
+                zq[i] = x[self._q_pos, 0] + 1j * x[self._q_pos, 1]
+            out[s:s + w.size] = 1j * (zq[:w.size] @ TpT)
+        return out
+
+    def _sweep_modal(self, omega: np.ndarray, Tp: sp.csr_matrix) -> np.ndarray:
+        """v(ω) = jω·[Σ_i T_P·q_i·(q_iᵀ·Tᵀi)/(λ_i − ω²) + T_P·x_static].  (F, P) complex.
+
+        All modes (rigid ones at λ = 0 included) with M-orthonormal q_i make this exact;
+        x_static = K_ww⁻¹·f_w is the frequency-independent response of massless DOFs.
+        """
+        if self._modal_cache is None:
+            lam, Q = self._dense_modes()
+            xs = np.zeros(self.n, dtype=complex)
+            w = self.massless
+            if w.any():
+                from scipy.linalg import solve
+
+                Kww = self.K.toarray()[np.ix_(w, w)]
+                xs[w] = solve(Kww, self.load[w], assume_a="pos")
+            self._modal_cache = (lam, Q, Q.T @ self.load, xs)
+        lam, Q, part, xs = self._modal_cache
+        S = np.asarray((Tp @ Q))  # (P, k) real
+        st = Tp @ xs  # (P,)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            R = 1.0 / (lam[None, :] - (omega ** 2)[:, None])  # (F, k)
+        return (1j * omega)[:, None] * ((R * part[None, :]) @ S.T + st[None, :])
+
+    def __repr__(self) -> str:
+        return (f"ReciprocalForm(n={self.n}, n_l={self.n_l}, nodes={len(self.nodes)}, "
+                f"massless={int(self.massless.sum())}, H bandwidth={self._hbw})")
+
+
+def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
+    """The real symmetric form of ``circuit``, or ``None`` when it does not apply.
+
+    ``None`` when the circuit has a resistor, a controlled source that is not half of
+    an E/0 V V/F ideal-transformer triple, a voltage source with a non-zero AC value,
+    an inductance matrix that is not positive definite, dependent constraints, a
+    massless part held by nothing, or a mass matrix singular other than by zero rows.
+    The general MNA path handles (and diagnoses) all of these.
+    """
+    circuit.resolve_references()
+    parts = _split(circuit)
+    if parts is None:
+        return None
+    nodes = circuit.nodes
+    n_nodes = len(nodes)
+    ix = {nd: i for i, nd in enumerate(nodes)}
+
+    # nodal capacitance matrix C_n (F) and injected currents i (A)
+    r, c, v = [], [], []
+    for e in parts.caps:
+        i, j = ix.get(e.n1, -1), ix.get(e.n2, -1)
+        for a, b_, s in ((i, i, 1.0), (j, j, 1.0), (i, j, -1.0), (j, i, -1.0)):
+            if a >= 0 and b_ >= 0:
+                r.append(a)
+                c.append(b_)
+                v.append(s * e.value)
+    Cn = sp.csr_matrix((v, (r, c)), shape=(n_nodes, n_nodes))
+    inj = np.zeros(n_nodes, dtype=complex)
+    for e in parts.sources:
+        if e.n2 != "0":
+            inj[ix[e.n2]] += e.phasor
+        if e.n1 != "0":
+            inj[ix[e.n1]] -= e.phasor
+
+    Gn = _inductance_factor(parts, ix, n_nodes)
+    if Gn is None:
+        return None
+
+    # constraints Bᵀ·φ = 0 eliminated by φ = T·q
+    rows = [{ix[k]: val for k, val in row.items()} for _, row in parts.constraints]
+    if any(not row for row in rows):
+        return None  # a constraint with nothing in it: a shorted or grounded winding
+    if rows:
+        has_mass = np.asarray(Cn.diagonal() > 0)
+        degree = np.zeros(n_nodes, dtype=int)  # element terminals at each node
+        for e in parts.caps + parts.inductors:
+            for nd in (e.n1, e.n2):
+                if nd != "0":
+                    degree[ix[nd]] += 1
+        for row in rows:
+            for j in row:
+                degree[j] += 1
+        pivot = _choose_pivots(rows, n_nodes, has_mass, degree)
+        if pivot is None:
+            return None
+        br = [k for k, row in enumerate(rows) for _ in row]
+        bc = [j for row in rows for j in row]
+        bv = [x for row in rows for x in row.values()]
+        Bt = sp.csr_matrix((bv, (br, bc)), shape=(len(rows), n_nodes))
+        res = _null_basis(Bt, pivot, n_nodes)
+        if res is None:
+            return None
+        T, _ = res
+    else:
+        T = sp.identity(n_nodes, format="csr")
+
+    G = (Gn @ T).tocsr()
+    G.eliminate_zeros()
+    G = G[np.diff(G.indptr) > 0]  # inductors that no longer see any DOF carry nothing
+    M = (T.T @ Cn @ T).tocsr()
+    K = (G.T @ G).tocsr()
+    load = T.T @ inj
+
+    # band-limiting order of the DOFs
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    n = K.shape[0]
+    if n:
+        perm = reverse_cuthill_mckee((abs(K) + abs(M)).tocsr(), symmetric_mode=True)
+        K, M = K[perm][:, perm].tocsr(), M[perm][:, perm].tocsr()
+        T, G, load = T[:, perm].tocsr(), G[:, perm].tocsr(), load[perm]
+
+    # well-posedness checks of massless / massive blocks
+    w = M.diagonal() == 0
+    if w.any():
+        Kww = K[w][:, w]
+        if _neg_pivots(Kww) != 0:  # singular (None) or indefinite: nothing holds it
+            if not (Kww.shape[0] <= 2000 and np.linalg.eigvalsh(Kww.toarray()).min() > 0):
+                return None
+    if not w.all():
+        Mmm = M[~w][:, ~w]
+        offdiag = (Mmm - sp.diags(Mmm.diagonal())).count_nonzero()
+        if offdiag and _neg_pivots(Mmm) != 0:
+            return None  # singular mass matrix without zero rows
+    return ReciprocalForm(K, M, T, G, nodes, load)
