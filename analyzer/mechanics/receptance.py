@@ -1,0 +1,417 @@
+"""Point receptances y_p/F_p of a beam, from its electrical analog, and of sprung masses.
+
+The report's Figures 2 and 13 find the natural frequencies of beam + sprung mass
+graphically: the point receptance of the bare beam at the attachment station and
+the receptance a sprung mass "needs" there, (ω0² − ω²)/(m·ω0²·ω²), intersect at the
+natural frequencies of the combined system (Equation 3, DOMAIN.md §5).
+
+Receptance from the analog (mobility analogy, DOMAIN.md §3–§4)
+---------------------------------------------------------------
+The compiled circuit (:mod:`analyzer.mechanics.compile`) has node voltage =
+velocity (ft/s) and runs ν times faster than the beam. A mass m is a capacitor λ·m:
+its current is I' = jω'·λm·v = jνω·λm·v = λν·(jωm·v) = λν·F. So every current is
+λν times the corresponding force (ton), and a spring K, drawn as the inductor
+1/(λν²K), has the voltage jω'·I'/(λν²K) = jω·F/K = v: consistent. Driving a
+current I' (A) into a station node and reading its voltage V (V = ft/s) gives
+
+    F = I'/(λν),   y = v/(jω) = V/(jω)   ⇒   y/F = λν·V / (jω·I')    (ft/ton)
+
+with ω the *mechanical* angular frequency (rad/s), solved at ω' = νω. Sign
+convention: a free mass has y/F = −1/(mω²) (negative, mass-like, at low frequency),
+like :func:`analyzer.mechanics.exact.point_receptance`.
+
+Checks (tests/test_receptance.py): the analog's receptance equals the lumped
+model's (K − ω²M)⁻¹ at the station to ~1e-9 relative when α and β are the
+derived ones; it approaches the continuous beam's closed form of DOMAIN.md §5 as
+the sections get finer.
+
+Intersections
+-------------
+For ω > 0 the beam's point receptance R(ω) increases strictly between its poles
+(Foster's reactance theorem for a conservative system), and the sprung masses'
+required receptance S(ω) = 1/(ω²·Σ m_e) decreases strictly between its poles. So
+h = R − S increases from −∞ to +∞ between consecutive singular points (0, the poles
+of R, the poles of S) and has exactly one root there: bracket each interval and
+refine with Brent's method. Poles of R are found from the analog itself as the
++ → − sign changes of R on the frequency grid, refined as zeros of 1/R. Beam modes
+with a node at the station are not poles of R (the drive cannot excite them); they
+are natural frequencies of the combined system too, unchanged by the sprung mass,
+and are listed separately (from the lumped model of the same beam).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.optimize as so
+
+from ..errors import ModelError, SingularCircuitError
+from .model import Model, SprungMass
+
+TWO_PI = 2.0 * math.pi
+#: a bare-beam mode whose |shape| at the station is below this (max|shape| = 1) has a node there
+NODE_TOLERANCE = 1e-6
+
+
+def cpm_to_omega(cpm: float | np.ndarray) -> float | np.ndarray:
+    """Cycles per minute → rad/s."""
+    return np.asarray(cpm, dtype=float) * TWO_PI / 60.0
+
+
+def omega_to_cpm(omega: float | np.ndarray) -> float | np.ndarray:
+    """rad/s → cycles per minute."""
+    return np.asarray(omega, dtype=float) * 60.0 / TWO_PI
+
+
+def _check_station(model: Model, station: int) -> int:
+    n = model.beam.sections
+    if isinstance(station, bool) or not isinstance(station, (int, np.integer)):
+        raise ModelError(f"station: must be an integer, got {station!r}")
+    if not 0 <= station <= n:
+        raise ModelError(f"station: {station} is out of range 0..{n}")
+    return int(station)
+
+
+def bare_model(model: Model) -> Model:
+    """The model without its sprung masses (same beam, same scaling)."""
+    return Model(f"{model.title} (bare beam)", model.beam, (), model.scaling)
+
+
+def sprung_at(model: Model, station: int) -> tuple[SprungMass, ...]:
+    """The model's sprung masses attached at ``station``."""
+    return tuple(s for s in model.sprung_masses if s.station == station)
+
+
+# ---------------------------------------------------------------------------
+# the beam, from the analog
+# ---------------------------------------------------------------------------
+def receptance_from_voltage(voltage: complex | np.ndarray, omega: float | np.ndarray,
+                            lam: float, nu: float, current: complex = 1.0) -> np.ndarray:
+    """y/F (ft/ton) from the drive-point voltage V (V) of a current ``current`` (A).
+
+    ``omega`` is the mechanical angular frequency (rad/s); λ, ν the scalings. See
+    the module docstring: y/F = λν·V/(jω·I').
+    """
+    w = np.asarray(omega, dtype=float)
+    return lam * nu * np.asarray(voltage) / (1j * w * current)
+
+
+class AnalogReceptance:
+    """Point receptance of a model's analog at one station, as a function of ω.
+
+    The circuit is compiled with its 1 A drive at ``station`` and assembled once;
+    each call solves it at ω' = ν·ω. The model is used as given (strip its sprung
+    masses with :func:`bare_model` for the bare beam).
+    """
+
+    def __init__(self, model: Model, station: int):
+        from ..mna import MnaSystem
+        from .compile import compile_model
+
+        self.model = model
+        self.station = _check_station(model, station)
+        self.compiled = compile_model(model, drive_station=self.station)
+        self.system = MnaSystem.assemble(self.compiled.circuit)
+        self.node = self.compiled.station_nodes[self.station]
+        self._row = self.system.index(self.node)
+        self._current = complex(self.compiled.circuit["Idrive"].phasor)
+        self._b = np.asarray(self.system.b, dtype=complex)
+
+    def voltage(self, omega: float | np.ndarray) -> np.ndarray:
+        """Drive-point voltage (V) at mechanical ω (rad/s) [F] (complex).
+
+        Solves the circuit's MNA system (G + jω'C)x = b at ω' = ν·ω, one sparse LU
+        per point: single-threaded SuperLU stays fast where batched dense solves
+        can slow down a hundredfold under BLAS thread oversubscription.
+        """
+        from scipy.sparse.linalg import splu
+
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        we = self.model.scaling.nu * w
+        G, C = self.system.G.tocsc(), self.system.C.tocsc()
+        out = np.empty(w.size, dtype=complex)
+        for k, wk in enumerate(we):
+            try:
+                x = splu((G + (1j * wk) * C).tocsc()).solve(self._b)
+            except RuntimeError:  # "Factor is exactly singular": exactly on a resonance
+                raise SingularCircuitError(f"the MNA matrix is singular at {wk / TWO_PI:.6g} Hz") from None
+            out[k] = x[self._row]
+        if not np.all(np.isfinite(out)):
+            f = we[np.argmax(~np.isfinite(out))] / TWO_PI
+            raise SingularCircuitError(f"the MNA matrix is singular at {f:.6g} Hz")
+        return out
+
+    def __call__(self, omega: float | np.ndarray) -> np.ndarray:
+        """Complex receptance y/F (ft/ton) at mechanical ω (rad/s) [F]."""
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        sc = self.model.scaling
+        return receptance_from_voltage(self.voltage(w), w, sc.lam, sc.nu, self._current)
+
+    def real(self, omega: float) -> float:
+        """Real receptance at one ω (lossless circuit: the imaginary part is round-off)."""
+        return float(self(omega)[0].real)
+
+
+def analog_point_receptance(model: Model, station: int, omega: float | np.ndarray) -> np.ndarray:
+    """y/F (ft/ton) of ``model``'s analog at ``station`` for mechanical ω (rad/s) [F], complex."""
+    return AnalogReceptance(model, station)(omega)
+
+
+# ---------------------------------------------------------------------------
+# the beam, independent references
+# ---------------------------------------------------------------------------
+def lumped_point_receptance(model: Model, station: int, omega: float | np.ndarray) -> np.ndarray:
+    """y/F (ft/ton) of the lumped model, ((K − ω²M)⁻¹)_{pp}, at mechanical ω (rad/s) [F], real.
+
+    Solves the full K − ω²M (massless rotations included, no condensation), with
+    the model's sprung masses; dampers are ignored.
+    """
+    from .lumped import assemble
+
+    st = _check_station(model, station)
+    system = assemble(model.beam, model.sprung_masses)
+    K, M = system.K, system.M
+    e = np.zeros(system.n_dof)
+    e[system.y[st]] = 1.0
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    out = np.empty(w.size)
+    for i, wi in enumerate(w):
+        out[i] = np.linalg.solve(K - wi * wi * M, e)[system.y[st]]
+    return out
+
+
+def exact_point_receptance(model: Model, station: int, omega: float | np.ndarray) -> np.ndarray:
+    """y/F (ft/ton) of the continuous uniform Euler–Bernoulli beam at the station's x [F].
+
+    Only for uniform bending-only beams (EI, μ given); sprung masses are ignored.
+    """
+    from .exact import point_receptance
+
+    beam = model.beam
+    st = _check_station(model, station)
+    if not beam.is_uniform or beam.has_shear or beam.rotary_inertia is not None:
+        raise ModelError("exact receptance: covers uniform Euler-Bernoulli beams (EI, mu) only")
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    return np.asarray(point_receptance(st * beam.dx, w, beam.EI, beam.mu, beam.length), dtype=float)
+
+
+def has_exact(model: Model) -> bool:
+    """True when the continuous closed form applies (uniform bending-only beam)."""
+    b = model.beam
+    return b.is_uniform and not b.has_shear and b.rotary_inertia is None
+
+
+# ---------------------------------------------------------------------------
+# sprung masses (Appendix A)
+# ---------------------------------------------------------------------------
+def sprung_receptance(s: SprungMass, omega: float | np.ndarray) -> np.ndarray:
+    """(ω0² − ω²)/(m·ω0²·ω²) (ft/ton) at ω (rad/s): the beam receptance at which ``s`` resonates."""
+    from .exact import sprung_receptance as _closed_form
+
+    return np.asarray(_closed_form(omega, s.mass, s.K), dtype=float)
+
+
+def effective_mass(s: SprungMass, omega: float | np.ndarray) -> np.ndarray:
+    """m_e = m·ω0²/(ω0² − ω²) (ton-sec²/ft) at ω (rad/s); the force on the beam is m_e·ω²·y_p."""
+    w0sq = s.K / s.mass
+    w2 = np.asarray(omega, dtype=float) ** 2
+    with np.errstate(divide="ignore"):
+        return s.mass * w0sq / (w0sq - w2)
+
+
+def combined_sprung_receptance(sprung: Sequence[SprungMass], omega: float | np.ndarray) -> np.ndarray:
+    """1/(ω²·Σ m_e) (ft/ton): the receptance several sprung masses at one point need."""
+    w = np.asarray(omega, dtype=float)
+    total = sum(effective_mass(s, w) for s in sprung)
+    with np.errstate(divide="ignore"):
+        return 1.0 / (w * w * total)
+
+
+def _sprung_poles(sprung: Sequence[SprungMass]) -> list[float]:
+    """Zeros of Σ m_e(ω) (rad/s): poles of the combined required receptance.
+
+    Σ m_e runs from −∞ just above one ω0 to +∞ just below the next distinct one:
+    one zero between each consecutive pair.
+    """
+    w0 = sorted({math.sqrt(s.K / s.mass) for s in sprung})
+    poles = []
+    for lo, hi in zip(w0[:-1], w0[1:]):
+        def total(w: float) -> float:
+            return float(sum(effective_mass(s, w) for s in sprung))
+        span = hi - lo
+        poles.append(so.brentq(total, lo + 1e-12 * span, hi - 1e-12 * span, xtol=1e-14 * hi, maxiter=300))
+    return poles
+
+
+# ---------------------------------------------------------------------------
+# curves and intersections
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SprungCurve:
+    """One sprung mass at the station: its required receptance and effective mass [F]."""
+
+    sprung: SprungMass
+    index: int  # position in the model's sprung_mass list
+    receptance: np.ndarray  # ft/ton
+    effective_mass: np.ndarray  # ton-sec²/ft
+
+    @property
+    def label(self) -> str:
+        name = self.sprung.name or f"sprung mass {self.index}"
+        return f"{name}: m = {self.sprung.mass:.4g} ton-sec²/ft, f0 = {self.sprung.f0_cpm:.4g} cpm"
+
+
+@dataclass(frozen=True)
+class ResponseCurves:
+    """Everything the ``response`` command reports for one station.
+
+    Arrays are over the frequency grid [F]. Frequencies in cpm; receptances in
+    ft/ton; effective masses in ton-sec²/ft.
+
+    Attributes:
+        model: the full model; ``station``: the station driven.
+        frequency_cpm: the grid (mechanical), cpm.
+        beam: the bare beam's point receptance from the analog (real part).
+        beam_imag_max: largest |imaginary part| of the analog's receptance (round-off).
+        exact: the continuous beam's closed form, or ``None`` when it does not apply.
+        sprung: one :class:`SprungCurve` per sprung mass at the station.
+        combined: 1/(ω²Σm_e) of all the station's sprung masses when there are
+            several, else ``None``.
+        poles_cpm: the bare beam's resonances seen at the station (poles of R).
+        intersections_cpm: roots of R = S, the natural frequencies of beam + the
+            station's sprung masses that the station moves in.
+        unchanged_cpm: bare-beam frequencies whose mode has a node at the station
+            (from the lumped model): unchanged natural frequencies of the combined system.
+        other_sprung: indices of sprung masses elsewhere (not part of the intersections).
+    """
+
+    model: Model
+    station: int
+    frequency_cpm: np.ndarray
+    beam: np.ndarray
+    beam_imag_max: float
+    exact: np.ndarray | None
+    sprung: tuple[SprungCurve, ...]
+    combined: np.ndarray | None
+    poles_cpm: np.ndarray
+    intersections_cpm: np.ndarray
+    unchanged_cpm: np.ndarray
+    other_sprung: tuple[int, ...] = field(default=())
+
+    @property
+    def required(self) -> np.ndarray | None:
+        """The curve the beam receptance is intersected with [F], or ``None``."""
+        if not self.sprung:
+            return None
+        return self.combined if self.combined is not None else self.sprung[0].receptance
+
+    @property
+    def natural_cpm(self) -> np.ndarray:
+        """All natural frequencies of beam + station sprung masses found: intersections ∪ unchanged."""
+        return np.sort(np.concatenate([self.intersections_cpm, self.unchanged_cpm]))
+
+
+def default_max_cpm(model: Model, modes: int = 6) -> float:
+    """A frequency range showing ``modes`` bare-beam modes and every sprung f0, cpm."""
+    from .lumped import lumped_modes
+
+    lm = lumped_modes(model.beam)
+    top = lm[min(modes, len(lm)) - 1].cpm
+    f0 = max((s.f0_cpm for s in model.sprung_masses), default=0.0)
+    return float(max(1.12 * top, 1.3 * f0))
+
+
+def _refine_poles(f: Callable[[float], float], grid: np.ndarray, values: np.ndarray) -> list[float]:
+    """Poles of an increasing-between-poles function: + → − sign changes, refined as zeros of 1/f."""
+    poles = []
+    flips = np.flatnonzero((values[:-1] > 0) & (values[1:] < 0))
+    for i in flips:
+        a, b = float(grid[i]), float(grid[i + 1])
+
+        def inv(w: float) -> float:
+            try:
+                return 1.0 / f(w)
+            except SingularCircuitError:  # exactly on the pole
+                return 0.0
+
+        poles.append(so.brentq(inv, a, b, xtol=1e-15 * b, rtol=1e-15, maxiter=300))
+    return poles
+
+
+def _root_between(h: Callable[[float], float], lo: float, hi: float, hi_is_pole: bool) -> float | None:
+    """The root of an increasing h in (lo, hi); lo is a singular point (h → −∞ above it)."""
+    span = hi - lo
+    eps = 1e-7
+    for _ in range(12):  # shrink the offsets until h has its limiting signs at both ends
+        a = lo + eps * span
+        b = hi - eps * span if hi_is_pole else hi
+        ha, hb = h(a), h(b)
+        if ha < 0 < hb:
+            return so.brentq(h, a, b, xtol=1e-14 * hi, rtol=1e-15, maxiter=300)
+        if not hi_is_pole and ha < 0 and hb <= 0:
+            return None  # the last interval ends before its root
+        eps *= 1e-2
+    raise ModelError(f"response: no root bracket between {omega_to_cpm(lo):.6g} and "  # pragma: no cover
+                     f"{omega_to_cpm(hi):.6g} cpm (receptance not monotonic?)")
+
+
+def response_curves(model: Model, station: int, max_cpm: float | None = None,
+                    points: int = 2000) -> ResponseCurves:
+    """Bare-beam receptance (analog), sprung receptances, and their intersections.
+
+    ``max_cpm``: top of the frequency grid (default :func:`default_max_cpm`); the
+    grid has ``points`` values linear in cpm from max_cpm/points to max_cpm.
+    """
+    st = _check_station(model, station)
+    if max_cpm is None:
+        max_cpm = default_max_cpm(model)
+    if not (math.isfinite(max_cpm) and max_cpm > 0):
+        raise ModelError(f"max_cpm: must be a positive number, got {max_cpm!r}")
+    if points < 10:
+        raise ModelError(f"points: need at least 10, got {points}")
+    bare = bare_model(model)
+    rec = AnalogReceptance(bare, st)
+    cpm = np.linspace(max_cpm / points, max_cpm, points)
+    w = cpm_to_omega(cpm)
+    r_complex = rec(w)
+    r = r_complex.real
+    imag_max = float(np.max(np.abs(r_complex.imag)))
+    exact = exact_point_receptance(model, st, w) if has_exact(model) else None
+
+    here = [(i, s) for i, s in enumerate(model.sprung_masses) if s.station == st]
+    others = tuple(i for i, s in enumerate(model.sprung_masses) if s.station != st)
+    curves = tuple(SprungCurve(s, i, sprung_receptance(s, w), effective_mass(s, w)) for i, s in here)
+    combined = combined_sprung_receptance([s for _, s in here], w) if len(here) > 1 else None
+
+    poles = _refine_poles(rec.real, w, r)
+    roots: list[float] = []
+    if here:
+        masses = [s for _, s in here]
+
+        def required(x: float) -> float:
+            return float(combined_sprung_receptance(masses, x))
+
+        def h(x: float) -> float:
+            try:
+                return rec.real(x) - required(x)
+            except SingularCircuitError:  # exactly on a beam pole
+                return math.inf
+        w_top = float(w[-1])
+        singular = sorted([0.0] + [p for p in poles] + [p for p in _sprung_poles(masses) if p < w_top])
+        for lo, hi in zip(singular, singular[1:] + [w_top]):
+            root = _root_between(h, lo, hi, hi_is_pole=hi < w_top)
+            if root is not None and root <= w_top:
+                roots.append(root)
+
+    from .lumped import lumped_modes
+
+    unchanged = [m.cpm for m in lumped_modes(model.beam, max_cpm=max_cpm)
+                 if abs(m.shape[st]) < NODE_TOLERANCE] if here else []
+    return ResponseCurves(
+        model=model, station=st, frequency_cpm=cpm, beam=r, beam_imag_max=imag_max, exact=exact,
+        sprung=curves, combined=combined, poles_cpm=np.asarray(omega_to_cpm(np.array(poles))),
+        intersections_cpm=np.asarray(omega_to_cpm(np.array(roots))),
+        unchanged_cpm=np.asarray(unchanged, dtype=float), other_sprung=others,
+    )
