@@ -1,0 +1,446 @@
+"""Topology checks run before solving: every fault is a :class:`TopologyError` naming
+the elements and nodes at fault (and the offending element's netlist location).
+
+What AC analysis can and cannot solve decides what is checked. The MNA matrix is
+``A(s) = G + sC`` (s = jω); a circuit is rejected only when ``A(s)`` is singular at
+*every* frequency, never for SPICE's DC-path rule: a winding or a node whose
+reference to ground comes through a capacitor, an inductor or a controlled source's
+output is fine. The checks, in order:
+
+1. references: duplicate element names (already refused by :meth:`Circuit.add`) and
+   ``K``/``F``/``H`` elements naming an unknown element (:meth:`Circuit.resolve_references`,
+   a :class:`~analyzer.errors.NetlistError`);
+2. floating sub-networks: the galvanic connection graph joins the two terminals of
+   every element (R, C, L, V, I, and the *output* pairs of E, F, G, H); an ideal
+   transformer joins p1–p2 and s1–s2 as two separate windings; control pairs of E/G
+   are not connections. A connected component without ground ``0`` has KCL rows that
+   sum to zero identically, so the matrix is singular for certain;
+3. cut-sets of independent current sources: a component of the graph without the
+   current-defined branches (I, F and G outputs) that reaches the rest only through
+   independent ``I`` sources (its KCL sum is again identically zero). When F or G
+   outputs are in the cut-set the matrix may well be regular (a G sensing its own
+   output is a conductance), so those are left to check 5;
+4. structural rank: a maximum bipartite matching on the sparsity pattern of
+   ``|G| + |C|`` (exact cancellations removed). Structural rank < size ⇒ singular at
+   every s. The Dulmage–Mendelsohn decomposition of the matching names the
+   over-determined equations and under-determined unknowns, e.g. a loop made only of
+   voltage sources, E/H outputs and ideal windings;
+5. numerical rank at two generic complex frequencies in the right half-plane (where
+   a passive network has no natural frequency): singular at both ⇒ a singular pencil
+   (e.g. two 1:1 transformers with primaries and secondaries in parallel: a loop of
+   windings whose voltage constraints are dependent). The null vectors' supports
+   name the dependent equations and the undetermined unknowns.
+
+An all-inductor loop or an all-capacitor cut-set is singular only at ω = 0 and is
+accepted (its s = 0 natural frequency is reported by the resonance finder, not here).
+
+:func:`equilibrate` (row/column scaling of the pencil) is shared with
+:mod:`analyzer.resonance`.
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Iterable, Iterator
+
+import numpy as np
+
+from .circuit import (
+    CCCS, VCCS, Circuit, Coupling, CurrentSource, Element, IdealTransformer, TwoTerminal,
+)
+from .errors import TopologyError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import scipy.sparse as sp
+
+    from .mna import MnaSystem
+
+# Dense SVD for the numerical check up to this many unknowns; sparse LU beyond.
+NUMERIC_DENSE_LIMIT = 1200
+# σ_min/σ_max below this (on the equilibrated matrix) counts as singular.
+SINGULAR_RTOL = 1e-13
+# A null-vector component above this fraction of the largest is in its support.
+SUPPORT_RTOL = 1e-6
+# Names listed in one message before "…".
+_MAX_LISTED = 12
+
+_CURRENT_DEFINED = (CurrentSource, VCCS, CCCS)
+
+
+def check(circuit: Circuit, *, numerical: bool = True) -> None:
+    """Raise :class:`TopologyError` if ``circuit`` cannot be solved at any frequency.
+
+    Parameters
+    ----------
+    circuit : the circuit to check (not modified, apart from
+        :meth:`Circuit.resolve_references` computing coupling mutual inductances).
+    numerical : also run the numerical rank check (two dense SVDs, or sparse LUs for
+        more than :data:`NUMERIC_DENSE_LIMIT` unknowns).
+
+    Raises
+    ------
+    NetlistError : a K/F/H element names an unknown element or one of the wrong kind.
+    TopologyError : floating sub-network, current-source cut-set, or a structurally or
+        numerically singular MNA system; the message names elements and nodes, the
+        location is that of the first offending element (when it was parsed).
+    """
+    from .mna import MnaSystem
+
+    _check_names(circuit)
+    circuit.resolve_references()
+    if len(circuit) == 0:
+        return
+    _check_ground(circuit)
+    _check_current_cutsets(circuit)
+    system = MnaSystem.assemble(circuit)
+    _check_structural(system)
+    if numerical:
+        _check_numerical(system)
+
+
+# ---- graph helpers ------------------------------------------------------------------
+
+def _edges(circuit: Circuit, *, current_defined: bool = True
+           ) -> Iterator[tuple[str, str, str, Element]]:
+    """Galvanic connections ``(node1, node2, label, element)``.
+
+    ``current_defined=False`` leaves out I sources and F/G outputs.
+    """
+    for e in circuit:
+        if isinstance(e, IdealTransformer):
+            yield e.p1, e.p2, f"{e.name} primary", e
+            yield e.s1, e.s2, f"{e.name} secondary", e
+        elif isinstance(e, Coupling):
+            continue
+        elif isinstance(e, TwoTerminal):
+            if not current_defined and isinstance(e, _CURRENT_DEFINED):
+                continue
+            yield e.n1, e.n2, e.name, e
+
+
+def _graph(circuit: Circuit, *, current_defined: bool = True):
+    import networkx as nx
+
+    g = nx.MultiGraph()
+    g.add_nodes_from(circuit.nodes)
+    for a, b, label, e in _edges(circuit, current_defined=current_defined):
+        g.add_edge(a, b, label=label, element=e)
+    return g
+
+
+def _listing(names: Iterable[str]) -> str:
+    names = list(names)
+    if len(names) > _MAX_LISTED:
+        return ", ".join(names[:_MAX_LISTED]) + f", … ({len(names)} in all)"
+    return ", ".join(names)
+
+
+def _ordered(nodes: Iterable[str], order: dict[str, int]) -> list[str]:
+    return sorted(nodes, key=lambda n: order.get(n, -1))
+
+
+def _check_names(circuit: Circuit) -> None:
+    seen: dict[str, Element] = {}
+    for e in circuit:
+        if e.key in seen:  # Circuit.add refuses these; guard against hand-built ones
+            raise TopologyError(f"duplicate element name {e.name!r}", e.location)
+        seen[e.key] = e
+
+
+def _controllers(circuit: Circuit, node: str) -> list[str]:
+    return [e.name for e in circuit
+            if isinstance(e, TwoTerminal) and node in e.nodes and node not in (e.n1, e.n2)]
+
+
+def _check_ground(circuit: Circuit) -> None:
+    """Floating components: no path to ground through any element."""
+    import networkx as nx
+
+    g = _graph(circuit)
+    order = {n: i for i, n in enumerate(circuit.nodes)}
+    if "0" not in g:
+        first = next(iter(circuit))
+        raise TopologyError(
+            "no element is connected to ground (node 0): every node voltage is undetermined",
+            first.location)
+    comps = [c for c in nx.connected_components(g) if "0" not in c]
+    if not comps:
+        return
+    comps.sort(key=lambda c: min(order[n] for n in c))
+    messages, location = [], None
+    for comp in comps:
+        nodes = _ordered(comp, order)
+        edges = list(g.subgraph(comp).edges(data=True))
+        if not edges:
+            (node,) = nodes
+            ctl = _controllers(circuit, node)
+            what = f" (it is only sensed by {_listing(ctl)})" if ctl else ""
+            messages.append(f"node {node} is connected to no element{what}: "
+                            "its voltage has no path to ground")
+            if location is None and ctl:
+                location = circuit[ctl[0]].location
+            continue
+        labels = list(dict.fromkeys(d["label"] for _, _, d in edges))
+        elements = list(dict.fromkeys(d["element"].name for _, _, d in edges))
+        winding = next((d for _, _, d in edges if isinstance(d["element"], IdealTransformer)), None)
+        if winding is not None:
+            t: IdealTransformer = winding["element"]
+            side = winding["label"].rsplit(" ", 1)[1]
+            ends = (t.p1, t.p2) if side == "primary" else (t.s1, t.s2)
+            others = [x for x in labels if x != winding["label"]]
+            via = f" (connected only to each other, through {_listing(others)})" if others else ""
+            messages.append(
+                f"transformer {t.name} {side} ({ends[0]}, {ends[1]}) is not referenced to ground: "
+                f"nodes {_listing(nodes)} have no path to ground{via}")
+            if location is None:
+                location = t.location
+        else:
+            messages.append(f"nodes {_listing(nodes)} have no path to ground (node 0): they connect "
+                            f"only to each other, through {_listing(labels)}")
+            if location is None:
+                location = circuit[elements[0]].location
+    raise TopologyError("; ".join(messages), location)
+
+
+def _check_current_cutsets(circuit: Circuit) -> None:
+    """Groups of nodes reached from the rest only through independent current sources."""
+    import networkx as nx
+
+    g = _graph(circuit, current_defined=False)
+    order = {n: i for i, n in enumerate(circuit.nodes)}
+    currents = [(a, b, e) for a, b, _, e in _edges(circuit) if isinstance(e, _CURRENT_DEFINED)]
+    comps = sorted((c for c in nx.connected_components(g) if "0" not in c),
+                   key=lambda c: min(order.get(n, 0) for n in c))
+    for comp in comps:
+        bridging = [e for a, b, e in currents if (a in comp) != (b in comp)]
+        if not bridging or not all(isinstance(e, CurrentSource) for e in bridging):
+            continue  # F/G outputs in the cut-set: left to the numerical check
+        nodes = _ordered(comp, order)
+        names = _listing(dict.fromkeys(e.name for e in bridging))
+        which = f"node {nodes[0]} connects" if len(nodes) == 1 else f"nodes {_listing(nodes)} connect"
+        raise TopologyError(
+            f"{which} to the rest of the circuit only through current source(s) {names} "
+            "(a cut-set of current sources): the voltage of "
+            f"{'that node' if len(nodes) == 1 else 'those nodes'} is undetermined and KCL "
+            "around them cannot be satisfied", bridging[0].location)
+
+
+# ---- structural rank ----------------------------------------------------------------
+
+def _pattern(system: "MnaSystem") -> "sp.csr_matrix":
+    import scipy.sparse as sp
+
+    p = (abs(system.G) + abs(system.C)).tocsr()
+    p.eliminate_zeros()  # stamps that cancel exactly (e.g. a winding shorted by itself)
+    return sp.csr_matrix((np.ones(p.nnz), p.indices, p.indptr), shape=p.shape)
+
+
+def dulmage_mendelsohn(pattern: "sp.csr_matrix") -> tuple[list[int], list[int]]:
+    """Over-determined rows and under-determined columns of a square sparsity pattern.
+
+    From a maximum bipartite matching: rows reachable from unmatched rows along
+    alternating paths (row → its columns → their matched rows) are over-determined
+    equations; columns reachable from unmatched columns (column → its rows → their
+    matched columns) are undetermined unknowns. Both empty ⇔ structurally regular.
+    """
+    from scipy.sparse.csgraph import maximum_bipartite_matching
+
+    n = pattern.shape[0]
+    row_to_col = maximum_bipartite_matching(pattern, perm_type="column")
+    col_to_row = np.full(n, -1)
+    matched = row_to_col >= 0
+    col_to_row[row_to_col[matched]] = np.nonzero(matched)[0]
+    csc = pattern.tocsc()
+
+    def reach(starts, out_of, back):
+        seen_a, seen_b = set(starts), set()
+        stack = list(starts)
+        while stack:
+            a = stack.pop()
+            for b in out_of(a):
+                if b in seen_b:
+                    continue
+                seen_b.add(b)
+                a2 = back[b]
+                if a2 >= 0 and a2 not in seen_a:
+                    seen_a.add(a2)
+                    stack.append(a2)
+        return seen_a, seen_b
+
+    rows, _ = reach(list(np.nonzero(row_to_col < 0)[0]),
+                    lambda r: pattern.indices[pattern.indptr[r]:pattern.indptr[r + 1]], col_to_row)
+    cols, _ = reach(list(np.nonzero(col_to_row < 0)[0]),
+                    lambda c: csc.indices[csc.indptr[c]:csc.indptr[c + 1]], row_to_col)
+    return sorted(int(r) for r in rows), sorted(int(c) for c in cols)
+
+
+def _check_structural(system: "MnaSystem") -> None:
+    if system.size == 0:
+        return
+    rows, cols = dulmage_mendelsohn(_pattern(system))
+    if rows or cols:
+        msg, loc = explain_singularity(system, rows, cols)
+        raise TopologyError(f"the circuit equations are singular at every frequency: {msg}", loc)
+
+
+# ---- numerical rank -----------------------------------------------------------------
+
+def equilibrate(G: "sp.spmatrix", C: "sp.spmatrix", s: float = 1.0, iterations: int = 12
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Ruiz scaling ``(d1, d2)`` making ``diag(d1)·(|G| + s|C|)·diag(d2)`` have rows and
+    columns of largest magnitude ≈ 1. Scaling leaves the pencil's eigenvalues unchanged
+    (``x = d2·x_scaled``). Shapes ``(N,)``; empty rows/columns keep scale 1.
+    """
+    import scipy.sparse as sp
+
+    b = (abs(sp.csr_matrix(G)) + s * abs(sp.csr_matrix(C))).tocsr().astype(float)
+    n = b.shape[0]
+    d1, d2 = np.ones(n), np.ones(n)
+    for _ in range(iterations):
+        m = sp.diags(d1) @ b @ sp.diags(d2)
+        r = np.sqrt(np.asarray(abs(m).max(axis=1).todense()).ravel())
+        c = np.sqrt(np.asarray(abs(m).max(axis=0).todense()).ravel())
+        r[r == 0] = 1.0
+        c[c == 0] = 1.0
+        d1 /= r
+        d2 /= c
+        if np.all(np.abs(r - 1) < 1e-3) and np.all(np.abs(c - 1) < 1e-3):
+            break
+    return d1, d2
+
+
+def balanced_scale(G: "sp.spmatrix", C: "sp.spmatrix") -> tuple[float, np.ndarray, np.ndarray]:
+    """A frequency scale t (1/s) at which ``G`` and ``t·C`` weigh alike, with its scaling.
+
+    Returns ``(t, d1, d2)``; for a circuit without reactive parts t = 1.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import norm as spnorm
+
+    t = 1.0
+    d1, d2 = equilibrate(G, C, t)
+    for _ in range(4):
+        ng = spnorm(sp.diags(d1) @ G @ sp.diags(d2)) if G.nnz else 0.0
+        nc = spnorm(sp.diags(d1) @ C @ sp.diags(d2)) if C.nnz else 0.0
+        if ng == 0 or nc == 0:
+            break
+        t_new = ng / nc
+        if abs(math.log(t_new / t)) < 0.05:
+            break
+        t = t_new
+        d1, d2 = equilibrate(G, C, t)
+    return t, d1, d2
+
+
+def _check_numerical(system: "MnaSystem") -> None:
+    import scipy.sparse as sp
+
+    n = system.size
+    if n == 0:
+        return
+    G, C = sp.csr_matrix(system.G, dtype=complex), sp.csr_matrix(system.C, dtype=complex)
+    t, d1, d2 = balanced_scale(G, C)
+    Gs = sp.diags(d1) @ G @ sp.diags(d2)
+    Cs = sp.diags(d1) @ C @ sp.diags(d2)
+    # Two generic points in the right half-plane: no natural frequency of a passive
+    # network lies there, so only a singular pencil is singular at both.
+    points = (t * complex(math.cos(1.1), math.sin(1.1)), 3.7 * t * complex(math.cos(0.45), math.sin(0.45)))
+    if n <= NUMERIC_DENSE_LIMIT:
+        for k, s in enumerate(points):
+            a = (Gs + s * Cs).toarray()
+            u, sv, vh = np.linalg.svd(a)
+            if sv[0] == 0 or sv[-1] > SINGULAR_RTOL * sv[0]:
+                return
+        null = sv <= SINGULAR_RTOL * sv[0]
+        left = np.abs(u[:, null]).max(axis=1)
+        right = np.abs(vh[null, :]).max(axis=0)
+        rows = list(np.nonzero(left > SUPPORT_RTOL * left.max())[0])
+        cols = list(np.nonzero(right > SUPPORT_RTOL * right.max())[0])
+        msg, loc = explain_singularity(system, rows, cols)
+        raise TopologyError(f"the circuit equations are singular at every frequency: {msg}", loc)
+    from scipy.sparse.linalg import splu
+
+    for s in points:
+        try:
+            splu((Gs + s * Cs).tocsc())
+        except RuntimeError:
+            continue
+        return
+    raise TopologyError("the circuit equations are singular at every frequency "
+                        f"(the {n}×{n} MNA matrix has no LU factorisation at two generic "
+                        "frequencies): part of the circuit is undetermined")
+
+
+# ---- explaining a singular system -----------------------------------------------------
+
+def _unknown_name(system: "MnaSystem", i: int) -> str:
+    nn = len(system.nodes)
+    return f"V({system.nodes[i]})" if i < nn else f"I({system.branches[i - nn]})"
+
+
+def _equation_name(system: "MnaSystem", i: int) -> str:
+    nn = len(system.nodes)
+    return f"KCL at {system.nodes[i]}" if i < nn else f"the branch equation of {system.branches[i - nn]}"
+
+
+def _loop_text(elements: list[Element]) -> str | None:
+    """Nodes of a loop formed by the voltage-defined branches of ``elements``."""
+    import networkx as nx
+
+    g = nx.MultiGraph()
+    for e in elements:
+        if isinstance(e, IdealTransformer):
+            g.add_edge(e.p1, e.p2, label=f"{e.name} primary")
+            g.add_edge(e.s1, e.s2, label=f"{e.name} secondary")
+        elif isinstance(e, TwoTerminal):
+            g.add_edge(e.n1, e.n2, label=e.name)
+    try:
+        cycle = nx.find_cycle(g)
+    except nx.NetworkXNoCycle:
+        return None
+    labels = [g.edges[u, v, k]["label"] for u, v, k in cycle]
+    nodes = [cycle[0][0]] + [v for _, v, _ in cycle]
+    return f"{_listing(labels)} (around nodes {' → '.join(nodes)})"
+
+
+def explain_singularity(system: "MnaSystem", rows: list[int], cols: list[int]
+                        ) -> tuple[str, object]:
+    """Message and location explaining dependent equations ``rows`` and undetermined
+    unknowns ``cols`` (MNA indices) in terms of the circuit's elements and nodes."""
+    circuit = system.circuit
+    nn = len(system.nodes)
+    node_rows = [system.nodes[i] for i in rows if i < nn]
+    branch_rows = [system.branches[i - nn] for i in rows if i >= nn]
+    unknowns = _listing(_unknown_name(system, i) for i in cols)
+    undetermined = f"; undetermined: {unknowns}" if cols else ""
+    if branch_rows and not node_rows:
+        elements = [circuit[name] for name in branch_rows]
+        shorted = [e for e in elements if isinstance(e, TwoTerminal) and e.n1 == e.n2]
+        if shorted:
+            e = shorted[0]
+            return (f"{e.name} has both terminals on node {e.n1}: a voltage-defined branch "
+                    f"shorted by itself{undetermined}", e.location)
+        loop = _loop_text(elements)
+        names = _listing(e.name for e in elements)
+        if loop is not None:
+            return (f"a loop made only of voltage-defined branches (voltage sources, E/H outputs, "
+                    f"ideal-transformer windings): {loop}; the branch equations of {names} "
+                    f"over-determine its voltages and leave its current undetermined{undetermined}",
+                    elements[0].location)
+        return (f"the branch equations of {names} are dependent (voltage constraints that "
+                f"fix the same voltages twice){undetermined}", elements[0].location)
+    eqs = _listing(_equation_name(system, i) for i in rows)
+    node_cols = [system.nodes[i] for i in cols if i < nn]
+    if node_rows and not branch_rows and node_cols:
+        # Nodes whose voltage nothing fixes: say what they hang on.
+        group = set(node_cols)
+        bridging = [e for a, b, _, e in _edges(circuit) if (a in group) != (b in group)]
+        if bridging and all(isinstance(e, _CURRENT_DEFINED) for e in bridging):
+            names = _listing(dict.fromkeys(e.name for e in bridging))
+            which = (f"node {node_cols[0]} connects" if len(node_cols) == 1
+                     else f"nodes {_listing(node_cols)} connect")
+            return (f"{which} to the rest of the circuit only through the current-defined "
+                    f"branches {names} (I sources, F/G outputs), which cannot fix "
+                    f"{'its' if len(node_cols) == 1 else 'their'} voltage; dependent equations: "
+                    f"{eqs}{undetermined}", bridging[0].location)
+    loc = circuit[branch_rows[0]].location if branch_rows else None
+    return f"dependent equations: {eqs}{undetermined}", loc
