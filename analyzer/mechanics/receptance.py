@@ -258,9 +258,13 @@ class SprungCurve:
     effective_mass: np.ndarray  # ton-sec²/ft
 
     @property
+    def name(self) -> str:
+        """The sprung mass's name, or ``sprung mass #i`` (1-based position in the model)."""
+        return self.sprung.name or f"sprung mass #{self.index + 1}"
+
+    @property
     def label(self) -> str:
-        name = self.sprung.name or f"sprung mass {self.index}"
-        return f"{name}: m = {self.sprung.mass:.4g} ton-sec²/ft, f0 = {self.sprung.f0_cpm:.4g} cpm"
+        return f"{self.name}: m = {self.sprung.mass:.4g} ton-sec²/ft, $f_0$ = {self.sprung.f0_cpm:.4g} cpm"
 
 
 @dataclass(frozen=True)
@@ -282,6 +286,7 @@ class ResponseCurves:
         poles_cpm: the bare beam's resonances seen at the station (poles of R).
         intersections_cpm: roots of R = S, the natural frequencies of beam + the
             station's sprung masses that the station moves in.
+        intersections_receptance: R = S at each intersection, ft/ton.
         unchanged_cpm: bare-beam frequencies whose mode has a node at the station
             (from the lumped model): unchanged natural frequencies of the combined system.
         other_sprung: indices of sprung masses elsewhere (not part of the intersections).
@@ -297,6 +302,7 @@ class ResponseCurves:
     combined: np.ndarray | None
     poles_cpm: np.ndarray
     intersections_cpm: np.ndarray
+    intersections_receptance: np.ndarray
     unchanged_cpm: np.ndarray
     other_sprung: tuple[int, ...] = field(default=())
 
@@ -387,6 +393,7 @@ def response_curves(model: Model, station: int, max_cpm: float | None = None,
 
     poles = _refine_poles(rec.real, w, r)
     roots: list[float] = []
+    at_roots: list[float] = []
     if here:
         masses = [s for _, s in here]
 
@@ -404,6 +411,7 @@ def response_curves(model: Model, station: int, max_cpm: float | None = None,
             root = _root_between(h, lo, hi, hi_is_pole=hi < w_top)
             if root is not None and root <= w_top:
                 roots.append(root)
+                at_roots.append(required(root))
 
     from .lumped import lumped_modes
 
@@ -413,5 +421,6 @@ def response_curves(model: Model, station: int, max_cpm: float | None = None,
         model=model, station=st, frequency_cpm=cpm, beam=r, beam_imag_max=imag_max, exact=exact,
         sprung=curves, combined=combined, poles_cpm=np.asarray(omega_to_cpm(np.array(poles))),
         intersections_cpm=np.asarray(omega_to_cpm(np.array(roots))),
+        intersections_receptance=np.array(at_roots),
         unchanged_cpm=np.asarray(unchanged, dtype=float), other_sprung=others,
     )

@@ -7,6 +7,7 @@
 """
 from __future__ import annotations
 
+import inspect
 import math
 
 from ..errors import ModelError
@@ -18,21 +19,42 @@ from .modes import Mode
 
 METHODS = ("analog", "lumped", "exact")
 TWO_PI = 2.0 * math.pi
+#: log-spaced points of the circuit core's bench sweep (it only flags which modes the
+#: drive excites; the frequencies come from its eigen-analysis)
+BENCH_POINTS = 1000
+
+
+def represented_beam(model: Model):
+    """The beam the compiled circuit actually represents.
+
+    Equal to ``model.beam`` when α and β are the derived τ²/(λν²) and 1/(λν²);
+    given (rounded) α, β scale the bending and shear flexibilities by α/α_derived
+    and β/β_derived, as they did on the analyzer.
+    """
+    from dataclasses import replace
+
+    sc, beam = model.scaling, model.beam
+    if sc.is_consistent:
+        return beam
+    shear = None if beam.shear_flexibility is None else beam.shear_flexibility * (sc.beta / sc.beta_derived)
+    return replace(beam, bending_flexibility=beam.bending_flexibility * (sc.alpha / sc.alpha_derived),
+                   shear_flexibility=shear)
 
 
 def analog_band_hz(model: Model, max_cpm: float | None = None) -> tuple[float, float]:
     """The electrical band (Hz) searched by the ``analog`` method.
 
-    From 1e-3 × the lowest elastic frequency to 1.05 × the highest one of interest
-    (``max_cpm``, or the lumped model's highest frequency), both times ν. The
-    rigid-body modes sit at 0 Hz, below the band.
+    From 0.5 × the lowest elastic frequency to 1.05 × the highest one of interest
+    (``max_cpm``, or the highest natural frequency), both times ν, the frequencies
+    taken from the lumped model of :func:`represented_beam`. The rigid-body modes
+    sit at 0 Hz, far below the band.
     """
-    lm = lumped_modes(model.beam, model.sprung_masses)
+    lm = lumped_modes(represented_beam(model), model.sprung_masses)
     if not lm:  # pragma: no cover - a beam has at least one elastic mode
         raise ModelError("beam: the model has no elastic modes")
     nu = model.scaling.nu
     top = lm[-1].hz if max_cpm is None else min(lm[-1].hz, max_cpm / 60.0)
-    return 1e-3 * lm[0].hz * nu, 1.05 * top * nu
+    return 0.5 * lm[0].hz * nu, 1.05 * top * nu
 
 
 def analog_modes(model: Model, max_cpm: float | None = None, drive_station: int = 0) -> list[Mode]:
@@ -43,7 +65,10 @@ def analog_modes(model: Model, max_cpm: float | None = None, drive_station: int 
         raise ModelError(f"method analog: the circuit core's resonance finder is unavailable ({exc})") from None
     compiled = compile_model(model, drive_station=drive_station)
     fmin, fmax = analog_band_hz(model, max_cpm)
-    result = find_resonances(compiled.circuit, fmin, fmax)
+    kwargs = {}
+    if "points" in inspect.signature(find_resonances).parameters:
+        kwargs["points"] = BENCH_POINTS  # the bench sweep only flags excitation; keep it short
+    result = find_resonances(compiled.circuit, fmin, fmax, **kwargs)
     return modes_from_resonances(compiled, result.resonances, max_cpm=max_cpm)
 
 
