@@ -70,7 +70,7 @@ MODAL_POINTS_PER_DOF = 2
 #: largest half-bandwidth of H for which the LAPACK banded solver is used per point
 BAND_MAX = 64
 #: at most this many eigenvalues per shift-invert Lanczos run (spectrum slicing)
-SLICE_MAX = 48
+SLICE_MAX = 32
 #: memory budget for one batch of dense (F, N, N) matrices or (F, n) solutions, bytes
 _BATCH_BYTES = 64 * 2**20
 
@@ -546,62 +546,103 @@ class ReciprocalForm:
         lam = np.where(np.abs(lam) <= 1e-12 * max(abs(lam).max(initial=0), 1e-300), 0.0, lam)
         return lam, Q
 
-    def _opinv(self, sigma: float):
-        """(K − σM)⁻¹ as a LinearOperator, through one sparse LU of H(√σ), σ > 0."""
-        from scipy.sparse.linalg import LinearOperator, splu
+    def _shift_solver(self, sigma: float):
+        """x ↦ (K − σM)⁻¹·x through one sparse LU of H(√σ) (σ > 0); x (n,) or (n, k)."""
+        from scipy.sparse.linalg import splu
 
         omega = math.sqrt(sigma)
         lu = splu(self._H(omega))
-        nh = self.n + self.n_l
-        qpos = self._q_pos
+        nh, qpos = self.n + self.n_l, self._q_pos
 
-        def solve(x):
-            x = np.asarray(x).reshape(self.n, -1)
-            rhs = np.zeros((nh, x.shape[1]), dtype=np.result_type(x, float))
+        def solve(x: np.ndarray) -> np.ndarray:
+            rhs = np.zeros((nh,) + x.shape[1:])
             rhs[qpos] = -x
-            z = lu.solve(rhs) if np.isrealobj(rhs) else lu.solve(rhs.real) + 1j * lu.solve(rhs.imag)
-            return (z[qpos] / omega).reshape(x.shape if x.shape[1] > 1 else (-1,))
+            return lu.solve(rhs)[qpos] / omega
 
-        return LinearOperator((self.n, self.n), matvec=solve, matmat=solve, dtype=float)
+        return solve
+
+    def _lanczos(self, sigma: float, lo: float, hi: float, want: int,
+                 locked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eigenpairs with λ in [lo, hi) by shift-invert Lanczos around σ.
+
+        Operator OP = (K − σM)⁻¹·M, self-adjoint in the M inner product, with full
+        reorthogonalization (two Gram–Schmidt passes as matrix products) and locking:
+        a rerun starts M-orthogonal to what was found, which also finds the second
+        copy of an exactly repeated eigenvalue (the two rigid-body modes).
+        ``locked`` (n, j): vectors already found. Returns λ (k,), Q (n, k).
+        """
+        from scipy.linalg import eigh_tridiagonal
+
+        solve = self._shift_solver(sigma)
+        M = self.M
+        n = self.n
+        rng = np.random.default_rng(20260101)
+        lams: list[float] = []
+        vecs: list[np.ndarray] = []
+        m = min(n, 2 * want + 24)
+        for _attempt in range(6):
+            if len(lams) >= want:
+                break
+            L = np.hstack([locked] + [v[:, None] for v in vecs]) if (locked.size or vecs) else np.zeros((n, 0))
+            ML = M @ L
+            V = np.zeros((m + 1, n))  # basis vectors as contiguous rows
+            alpha = np.zeros(m)
+            beta = np.zeros(m)
+            v = rng.standard_normal(n)
+            for _ in range(2):
+                v -= L @ (ML.T @ v)
+            v /= math.sqrt(v @ (M @ v))
+            V[0] = v
+            steps = m
+            for j in range(m):
+                Mv = M @ V[j]
+                w = solve(Mv)
+                alpha[j] = w @ Mv
+                for _ in range(2):  # full reorthogonalization against basis and locked vectors
+                    Mw = M @ w
+                    w -= (V[:j + 1] @ Mw) @ V[:j + 1]
+                    if L.shape[1]:
+                        w -= L @ (ML.T @ w)
+                bnorm = math.sqrt(max(w @ (M @ w), 0.0))
+                beta[j] = bnorm
+                if bnorm <= 1e-13 * abs(alpha[j]) or j == m - 1:
+                    steps = j + 1
+                    break
+                V[j + 1] = w / bnorm
+            theta, S = eigh_tridiagonal(alpha[:steps], beta[:steps - 1])
+            resid = np.abs(beta[steps - 1] * S[-1, :])
+            with np.errstate(divide="ignore"):
+                lam = sigma + 1.0 / theta
+            ok = (resid <= 1e-10 * np.abs(theta)) & (theta != 0)
+            lam = np.where(np.abs(lam) <= 1e-10 * sigma, 0.0, lam)  # rigid-body modes
+            ok &= (lam >= lo) & (lam < hi)
+            for i in np.flatnonzero(ok):
+                x = S[:, i] @ V[:steps]
+                x /= math.sqrt(x @ (M @ x))
+                lams.append(float(lam[i]))
+                vecs.append(x)
+            m = min(n, 2 * m)
+        Q = np.column_stack(vecs) if vecs else np.zeros((n, 0))
+        return np.asarray(lams), Q
 
     def _slice(self, lo: float, hi: float, c_lo: int, c_hi: int, vectors: bool, depth: int):
-        """Eigenpairs with λ in [lo, hi) by shift-invert Lanczos, split by inertia counts."""
-        from scipy.sparse.linalg import ArpackNoConvergence, eigsh
-
+        """Eigenpairs with λ in [lo, hi), split by inertia counts into Lanczos-sized slices."""
         cnt = c_hi - c_lo
-        empty = (np.zeros(0), np.zeros((self.n, 0)) if vectors else None)
         if cnt <= 0:
-            return empty
+            return np.zeros(0), np.zeros((self.n, 0))
 
         def split():
             mid = 0.5 * (lo + hi)
             c_mid = self.count_below(math.sqrt(mid) / (2 * math.pi))
             a = self._slice(lo, mid, c_lo, c_mid, vectors, depth + 1)
             b = self._slice(mid, hi, c_mid, c_hi, vectors, depth + 1)
-            lam = np.concatenate([a[0], b[0]])
-            Q = np.hstack([a[1], b[1]]) if vectors else None
-            return lam, Q
+            return np.concatenate([a[0], b[0]]), np.hstack([a[1], b[1]])
 
         if cnt > SLICE_MAX and depth < 60:
             return split()
-        sigma = 0.5 * (lo + hi)
-        k = min(cnt + 2, self.n - 1)
-        try:
-            res = eigsh(self.K, k=k, M=self.M, sigma=sigma, OPinv=self._opinv(sigma), which="LM",
-                        return_eigenvectors=vectors, ncv=min(self.n, max(2 * k + 1, 20)),
-                        tol=0.0, v0=np.random.default_rng(12345).standard_normal(self.n))
-        except (ArpackNoConvergence, RuntimeError):
-            if depth < 60 and hi > lo:
-                return split()
-            raise
-        lam, Q = (res if vectors else (res, None))
-        keep = (lam >= lo) & (lam < hi)
-        lam = lam[keep]
-        Q = Q[:, keep] if vectors else None
+        lam, Q = self._lanczos(0.5 * (lo + hi), lo, hi, cnt, np.zeros((self.n, 0)))
         if lam.size != cnt and depth < 60 and (hi - lo) > 1e-13 * hi:
             return split()
-        # rigid-body modes: exact zero within the accuracy of the shifted solve
-        lam = np.where(np.abs(lam) <= 1e-10 * sigma, 0.0, lam)
         return lam, Q
 
     # ---- sweep -------------------------------------------------------------------------
