@@ -34,17 +34,19 @@ from analyzer.mechanics.model import (  # noqa: E402
 from analyzer.mechanics.modelfile import load_model  # noqa: E402
 from analyzer.mechanics.solve import solve_modes  # noqa: E402
 
-#: DOMAIN.md §6, cpm
-PUBLISHED_EXACT = [50.85, 140, 274.5, 454, 678.5, 953.5]
-PUBLISHED_TMB_UNIFORM = [51.6, 136.2, 264.6, 418.8, 601.8, 810.6]
-PUBLISHED_TMB_NONUNIFORM = [78.0, 154.2, 234.0, 320.4, 400.2, 478.8]
+# DOMAIN.md §6, cpm
+from analyzer.mechanics.published import (  # noqa: E402
+    PUBLISHED_EXACT, PUBLISHED_TMB_NONUNIFORM, PUBLISHED_TMB_UNIFORM,
+)
+
 N_MODES = 6
 _FALLBACK: list[Exception] = []
 CPM = 60.0 / (2.0 * math.pi)
 
 
 def pct(ours: float, published: float) -> str:
-    return f"{100.0 * (ours - published) / published:+6.1f}%"
+    value = round(100.0 * (ours - published) / published, 1) + 0.0  # no "-0.0"
+    return f"{value:+6.1f}%"
 
 
 def circuit_modes(model, method: str):
@@ -64,6 +66,7 @@ def table1(models: Path, method: str) -> None:
     exact = free_free_omegas(b.EI, b.mu, b.length, N_MODES) * CPM
     lumped = [m.cpm for m in solve_modes(bare, "lumped")]
     circ, label = circuit_modes(bare, method)
+    circ_bare = [m.cpm for m in circ]
     print("Table 1a. Uniform GOPHER MARINER beam, bare (cpm)")
     print(f"{'mode':>4} {'exact':>9} {'lumped20':>9} {label:>9} | {'pub.exact':>9} {'diff':>7}"
           f" | {'pub.TMB':>8} {label + '-TMB':>11} {'exact-TMB':>10}")
@@ -80,13 +83,18 @@ def table1(models: Path, method: str) -> None:
     circ, label = circuit_modes(sprung, method)
     print(f"Table 1b. Uniform beam + sprung mass m = {s.mass:g} at station {s.station}, "
           f"f0 = {s.f0_cpm:.0f} cpm (cpm)")
-    print(f"{'mode':>4} {'Eq.3':>9} {label:>9} {'diff':>7} {'nodes':>5} | {'bare exact':>10} {'shift':>7}")
+    print(f"{'mode':>4} {'Eq.3':>9} {label:>9} {'diff':>7} {'nodes':>5} | {'bare exact':>10} {'shift':>7}"
+          f" | {'bare ' + label:>12} {'shift':>7}")
     ex_bare = list(exact) + list(free_free_omegas(b.EI, b.mu, b.length, N_MODES + 2)[N_MODES:] * CPM)
     for i in range(N_MODES + 1):
         # beam mode j "moved to" mode i: below ω0 same index, above shifted by the added mode
         p = sum(1 for f in ex_bare if f < s.f0_cpm)
         j = i if i < p else (None if i == p else i - 1)
-        ref = f"{ex_bare[j]:10.2f} {pct(eq3[i], ex_bare[j]):>7}" if j is not None else f"{'(added)':>10} {'':>7}"
+        if j is None:
+            ref = f"{'(added)':>10} {'':>7} | {'(added)':>12} {'':>7}"
+        else:
+            ref = (f"{ex_bare[j]:10.2f} {pct(eq3[i], ex_bare[j]):>7} | "
+                   f"{circ_bare[j]:12.2f} {pct(circ[i].cpm, circ_bare[j]):>7}")
         print(f"{i + 1:>4} {eq3[i]:9.2f} {circ[i].cpm:9.2f} {pct(circ[i].cpm, eq3[i]):>7} "
               f"{circ[i].nodes:>5} | {ref}")
     print()
