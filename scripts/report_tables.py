@@ -101,10 +101,13 @@ def table1(models: Path, method: str) -> None:
 
 
 def as_set_model() -> Model:
-    """The bare nonuniform beam as the analyzer was set: the CSV's printed electrical
-    values (µF, H) converted back with λ = 2e-9 and the report's α = 3.4e7, β = 5e4."""
+    """The bare nonuniform beam as the analyzer was set: a circuit with the CSV's printed
+    element values (µF, H, 1:1 transformers). Its resonances are those of the lumped beam
+    whose values are the settings divided by the exact scalings λ, τ²/(λν²), 1/(λν²) with
+    λ = 2e-9, ν = 100, τ = 26.25 (the circuit obeys circuit laws, not the report's rounded
+    α = 3.4e7 with which the settings were computed)."""
     t = read_station_table(GOPHER_MARINER_DATA)
-    sc = Scaling(2e-9, 100.0, 26.25, alpha=3.4e7, beta=5e4)
+    sc = Scaling(2e-9, 100.0, 26.25)
     beam = Beam.from_table(t.mass_electrical_uF * 1e-6 / sc.lam, t.bending_flex_electrical_H / sc.alpha,
                            t.shear_flex_electrical_H / sc.beta, dx=26.25)
     return Model("as set", beam, (), sc)
