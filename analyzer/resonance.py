@@ -405,16 +405,17 @@ def _winding_count(p: _Pencil, vertices: Sequence[complex], known: np.ndarray | 
 def _reciprocal_counter(circuit: Circuit) -> Callable[[float, float], int] | None:
     """HOOK — exact eigenvalue count for lossless LC + ideal-transformer networks.
 
-    :mod:`analyzer.reciprocal` (written separately) offers ``reciprocal_form(circuit)``,
-    an object with symmetric K, M and ``count_below(omega)``, the exact number of
-    natural frequencies below ``omega`` (rad/s) by a Sturm/inertia count. When that
-    module exists and accepts the circuit, return ``count(w1, w2)`` = number of
-    natural frequencies in ``[w1, w2)``; otherwise None (the argument principle is used).
+    :mod:`analyzer.reciprocal` (written separately) offers ``reciprocal_form(circuit)``
+    (None when the circuit is not a lossless reciprocal network), an object whose
+    ``count_below(f_hz)`` is the exact number of natural frequencies below ``f_hz``
+    (Hz, rigid-body modes included) by a Sturm/inertia count. Returns
+    ``count(w1, w2)``: the number of natural frequencies in ``[w1, w2)`` (rad/s), or
+    None when the module or the form is unavailable (the argument principle is used).
     """
     if not circuit.is_lossless():
         return None
     try:
-        from . import reciprocal  # type: ignore[attr-defined]
+        from . import reciprocal
     except ImportError:
         return None
     make = getattr(reciprocal, "reciprocal_form", None)
@@ -422,13 +423,16 @@ def _reciprocal_counter(circuit: Circuit) -> Callable[[float, float], int] | Non
         return None
     try:
         form = make(circuit)
-    except (AnalyzerError, NotImplementedError, ValueError, TypeError):
-        return None  # not a reciprocal lossless network: no exact count
-    if not hasattr(form, "count_below"):
+    except (AnalyzerError, NotImplementedError, ValueError, TypeError, np.linalg.LinAlgError):
+        return None
+    if form is None or not hasattr(form, "count_below"):
         return None
 
     def count(w1: float, w2: float) -> int:
-        return int(form.count_below(w2)) - int(form.count_below(w1))
+        try:
+            return int(form.count_below(w2 / _TWO_PI)) - int(form.count_below(w1 / _TWO_PI))
+        except (AnalyzerError, ValueError, np.linalg.LinAlgError, RuntimeError) as exc:
+            raise _Unreliable(f"reciprocal inertia count failed: {exc}") from None
 
     return count
 
@@ -898,9 +902,11 @@ def _bench(p: _Pencil, modes: list[_Mode], w_lo: float, w_hi: float, points: int
             if assign(pk, [k]):
                 peaks.append(pk)
                 break
-    for pk in unmatched:
-        notes.append(f"bench sweep: response peak at {pk.omega / _TWO_PI:.10g} Hz matches no "
-                     "eigenvalue of the network")
+    if unmatched:
+        fs = ", ".join(f"{pk.omega / _TWO_PI:.10g}" for pk in unmatched[:10])
+        more = f" … ({len(unmatched)} in all)" if len(unmatched) > 10 else ""
+        notes.append(f"bench sweep: response peak(s) at {fs}{more} Hz match no eigenvalue of "
+                     "the network")
     return matched, sorted(pk.omega for pk in peaks)
 
 
@@ -1005,6 +1011,7 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     result.bench_peaks_hz = [w / _TWO_PI for w in peaks]
     nodes, branches = system.nodes, system.branches
     nn = len(nodes)
+    unseen: list[float] = []
     for k, m in enumerate(modes):
         s = complex(m.z) * s0
         undamped = abs(s.real) <= UNDAMPED_RTOL * abs(s)
@@ -1024,10 +1031,8 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
             q = abs(s) / (2.0 * sigma)
             zeta = sigma / abs(s)
         excited = k in matched and (m.participation >= PARTICIPATION_MIN or m.multiplicity == 1)
-        if not excited and m.participation >= PARTICIPATION_WARN and matched is not None and np.any(p.bs):
-            notes.append(f"mode at {s.imag / _TWO_PI:.10g} Hz is driven by the sources "
-                         f"(participation {m.participation:.2g}) but the bench sweep shows no "
-                         "response peak there (masked by a neighbour or heavily damped)")
+        if not excited and m.participation >= PARTICIPATION_WARN and np.any(p.bs):
+            unseen.append(s.imag / _TWO_PI)
         result.resonances.append(Resonance(
             frequency_hz=s.imag / _TWO_PI, voltages=volts, q=q, excited=bool(excited),
             omega=s.imag, s=s, damping_ratio=zeta,
@@ -1035,4 +1040,9 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
             participation=m.participation,
             peak_hz=(matched[k] / _TWO_PI) if k in matched else None,
             multiplicity=m.multiplicity, residual=m.residual))
+    if unseen:
+        fs = ", ".join(f"{f:.10g}" for f in unseen[:10])
+        more = f" … ({len(unseen)} in all)" if len(unseen) > 10 else ""
+        notes.append(f"bench sweep: {len(unseen)} mode(s) driven by the sources show no response "
+                     f"peak (masked by a neighbour or heavily damped): {fs}{more} Hz")
     return result

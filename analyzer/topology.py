@@ -55,7 +55,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .mna import MnaSystem
 
 # Dense SVD for the numerical check up to this many unknowns; sparse LU beyond.
-NUMERIC_DENSE_LIMIT = 1200
+NUMERIC_DENSE_LIMIT = 600
 # σ_min/σ_max below this (on the equilibrated matrix) counts as singular.
 SINGULAR_RTOL = 1e-13
 # A null-vector component above this fraction of the largest is in its support.
@@ -344,8 +344,10 @@ def _check_numerical(system: "MnaSystem") -> None:
     # Two generic points in the right half-plane: no natural frequency of a passive
     # network lies there, so only a singular pencil is singular at both.
     points = (t * complex(math.cos(1.1), math.sin(1.1)), 3.7 * t * complex(math.cos(0.45), math.sin(0.45)))
+    if _lu_regular(Gs + points[0] * Cs):
+        return  # the common case: a clean LU at one generic point proves regularity
     if n <= NUMERIC_DENSE_LIMIT:
-        for k, s in enumerate(points):
+        for s in points:
             a = (Gs + s * Cs).toarray()
             u, sv, vh = np.linalg.svd(a)
             if sv[0] == 0 or sv[-1] > SINGULAR_RTOL * sv[0]:
@@ -357,17 +359,26 @@ def _check_numerical(system: "MnaSystem") -> None:
         cols = list(np.nonzero(right > SUPPORT_RTOL * right.max())[0])
         msg, loc = explain_singularity(system, rows, cols)
         raise TopologyError(f"the circuit equations are singular at every frequency: {msg}", loc)
-    from scipy.sparse.linalg import splu
-
-    for s in points:
-        try:
-            splu((Gs + s * Cs).tocsc())
-        except RuntimeError:
-            continue
+    if any(_lu_regular(Gs + s * Cs, exact=True) for s in points):
         return
     raise TopologyError("the circuit equations are singular at every frequency "
                         f"(the {n}×{n} MNA matrix has no LU factorisation at two generic "
                         "frequencies): part of the circuit is undetermined")
+
+
+def _lu_regular(a: "sp.spmatrix", exact: bool = False) -> bool:
+    """True when a sparse LU of ``a`` has no pivot below 1e-8 of the largest (or, with
+    ``exact``, merely exists)."""
+    from scipy.sparse.linalg import splu
+
+    try:
+        lu = splu(a.tocsc())
+    except RuntimeError:
+        return False
+    if exact:
+        return True
+    d = np.abs(lu.U.diagonal())
+    return bool(d.size and d.min() > 1e-8 * d.max())
 
 
 # ---- explaining a singular system -----------------------------------------------------
