@@ -42,6 +42,13 @@ def style() -> None:
     plt.rcParams.update(_STYLE)
 
 
+def wrap_title(text: str, width: int = 90) -> str:
+    """Break a long title into lines of at most ``width`` characters."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width)) if len(text) > width else text
+
+
 def new_figure(nrows: int = 1, ncols: int = 1, height_in: float = 5.0, **kw):
     style()
     fig, axes = plt.subplots(nrows, ncols, figsize=(WIDTH_IN, height_in), squeeze=False,
@@ -76,7 +83,7 @@ def sweep_figure(frequency_hz: np.ndarray, voltages: Mapping[str, np.ndarray], *
     ax_ph.set_ylabel("phase (degrees)")
     ax_ph.set_yticks(range(-180, 181, 90))
     ax_ph.set_xlabel("frequency (Hz)")
-    ax_mag.set_title(title or "AC sweep")
+    ax_mag.set_title(wrap_title(title or "AC sweep"))
     if not many or resonances:
         ax_mag.legend(loc="best")
     return fig
@@ -228,7 +235,7 @@ def mode_shapes_figure(modes: Sequence, *, title: str = "", label: str = "",
             col[-1].set_xlabel("station")
             col[-1].tick_params(labelbottom=True)
     _figure_legend(fig, axes.flat[:count], ncols=3)
-    fig.suptitle(title or "mode shapes")
+    fig.suptitle(wrap_title(title or "mode shapes", 80))
     return fig
 
 
@@ -307,7 +314,7 @@ def response_figure(curves, *, title: str = "") -> Figure:
                         bbox=dict(boxstyle="square,pad=0.1", facecolor="white", edgecolor="none", alpha=0.8))
     ax.set_xlim(0.0, float(f[-1]))
     ax.set_ylabel("receptance $y_p/F_p$ (ft/ton, asinh scale)")
-    ax.set_title(title or f"point receptance at station {curves.station}")
+    ax.set_title(wrap_title(title or f"point receptance at station {curves.station}"))
     if have_sprung:
         ax2 = axes[1, 0]
         me = [c.effective_mass for c in curves.sprung]

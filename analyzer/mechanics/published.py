@@ -56,6 +56,8 @@ class Published:
             ``nonuniform_sprung10``, ``nonuniform_sprung50``).
         description: one line for tables.
         frequencies_cpm: column label → published natural frequencies, modes 1.. (bare beams only).
+        compare_with: column label → the emulator's method that column is set against
+            (``exact`` for the report's exact-bar column, ``analog`` for analyzer readings).
         mass_uF: analyzer capacitor per station 0..N (µF), or ``None``.
         bending_H: bending inductor per interior station 1..N-1 (H), or ``None``.
         shear_H: shear inductor per segment 0..N-1 (H), or ``None``.
@@ -66,6 +68,7 @@ class Published:
     case: str
     description: str
     frequencies_cpm: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    compare_with: dict[str, str] = field(default_factory=dict)
     mass_uF: tuple[float, ...] | None = None
     bending_H: tuple[float, ...] | None = None
     shear_H: tuple[float, ...] | None = None
@@ -108,7 +111,8 @@ def published_for(model: Model) -> Published | None:
         if not sm:
             return Published("uniform", "uniform GOPHER MARINER beam, bare (DOMAIN.md §6)",
                              {"exact free-free bar (report)": PUBLISHED_EXACT,
-                              "TMB analyzer": PUBLISHED_TMB_UNIFORM}, **elec)
+                              "TMB analyzer": PUBLISHED_TMB_UNIFORM},
+                             {"exact free-free bar (report)": "exact", "TMB analyzer": "analog"}, **elec)
         if (len(sm) == 1 and sm[0].station == UNIFORM_SPRUNG_STATION
                 and _close(sm[0].mass, UNIFORM_SPRUNG_MASS, 1e-6)
                 and _close(sm[0].f0_cpm, UNIFORM_SPRUNG_F0_CPM, 1e-6)):
@@ -125,7 +129,7 @@ def published_for(model: Model) -> Published | None:
         )
         if not sm:
             return Published("nonuniform", "nonuniform GOPHER MARINER beam, light load, bare (DOMAIN.md §6)",
-                             {"TMB analyzer": PUBLISHED_TMB_NONUNIFORM}, **elec)
+                             {"TMB analyzer": PUBLISHED_TMB_NONUNIFORM}, {"TMB analyzer": "analog"}, **elec)
         if len(sm) == 1 and sm[0].station == NONUNIFORM_SPRUNG_STATION and _close(
                 sm[0].f0_cpm, NONUNIFORM_SPRUNG_F0_CPM, 1e-6):
             frac = sm[0].mass / float(beam.masses[NONUNIFORM_SPRUNG_STATION])

@@ -322,8 +322,9 @@ class ResponseCurves:
 def default_max_cpm(model: Model, modes: int = 6) -> float:
     """A frequency range showing ``modes`` bare-beam modes and every sprung f0, cpm."""
     from .lumped import lumped_modes
+    from .solve import represented_beam
 
-    lm = lumped_modes(model.beam)
+    lm = lumped_modes(represented_beam(model))
     top = lm[min(modes, len(lm)) - 1].cpm
     f0 = max((s.f0_cpm for s in model.sprung_masses), default=0.0)
     return float(max(1.12 * top, 1.3 * f0))
@@ -414,8 +415,10 @@ def response_curves(model: Model, station: int, max_cpm: float | None = None,
                 at_roots.append(required(root))
 
     from .lumped import lumped_modes
+    from .solve import represented_beam
 
-    unchanged = [m.cpm for m in lumped_modes(model.beam, max_cpm=max_cpm)
+    # the beam the analog represents (differs from model.beam when α, β are rounded)
+    unchanged = [m.cpm for m in lumped_modes(represented_beam(model), max_cpm=max_cpm)
                  if abs(m.shape[st]) < NODE_TOLERANCE] if here else []
     return ResponseCurves(
         model=model, station=st, frequency_cpm=cpm, beam=r, beam_imag_max=imag_max, exact=exact,

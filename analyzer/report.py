@@ -1,0 +1,480 @@
+"""A self-contained HTML report of beam / sprung-mass models (``analyzer report``).
+
+The report is a folder: ``index.html`` and the PNG figures beside it, readable
+offline (inline CSS, no scripts, no external resources). Per model:
+
+- a summary of the beam, the scaling and the sprung masses;
+- the analog circuit's component table in electrical units (µF, H, turns ratios),
+  as the TMB report's Table 3 lists them, read from the compiled circuit itself,
+  with the report's settings beside them for the shipped GOPHER MARINER models;
+- the natural frequencies by every applicable method (analog, lumped, exact) side by
+  side with percent differences, and the published values where there are some;
+- for each station carrying a sprung mass, the receptance intersections against
+  the analog's modes;
+- the mode-shape figure (with vs without the sprung masses) and the receptance
+  figure of every sprung-mass station (station 0 for a bare beam).
+
+Percent differences are 100·(a − b)/b with b named in the column heading.
+
+Writing is all-or-nothing: everything goes into a temporary folder beside the
+target, which is renamed into place only when complete. An existing target is
+replaced only if it is empty or a previous analyzer report.
+"""
+from __future__ import annotations
+
+import html
+import math
+import os
+import re
+import shutil
+import tempfile
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+from .errors import AnalyzerError
+
+GENERATOR = "analyzer report"
+_MARKER = f'<meta name="generator" content="{GENERATOR}">'
+
+Progress = Callable[[str], None]
+
+
+class ReportError(AnalyzerError):
+    """The report cannot be written (target folder problems)."""
+
+
+# ---------------------------------------------------------------------------
+# formatting
+# ---------------------------------------------------------------------------
+def _e(text: object) -> str:
+    return html.escape(str(text), quote=True)
+
+
+def _num(x: float | None, digits: int = 4) -> str:
+    """A number for a table cell ('' for missing)."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return ""
+    return f"{x:.{digits}f}"
+
+
+def _sig(x: float | None, digits: int = 5) -> str:
+    if x is None:
+        return ""
+    return f"{x:.{digits}g}"
+
+
+def _pct(a: float | None, b: float | None) -> str:
+    """100·(a − b)/b, signed; tiny values in scientific notation so they stay honest."""
+    if a is None or b is None or b == 0:
+        return ""
+    p = 100.0 * (a - b) / b
+    if p == 0:
+        return "0"
+    return f"{p:+.1e}" if abs(p) < 1e-3 else f"{p:+.3f}"
+
+
+def _table(table_id: str, caption: str, head: Sequence[str], rows: Sequence[Sequence[str]],
+           note: str = "") -> str:
+    """An HTML table; ``rows`` hold already formatted (unescaped) cell texts."""
+    out = [f'<table id="{_e(table_id)}">', f"<caption>{_e(caption)}</caption>",
+           "<thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr></thead>", "<tbody>"]
+    for r in rows:
+        out.append("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>")
+    out.append("</tbody></table>")
+    if note:
+        out.append(f'<p class="note">{_e(note)}</p>')
+    return "\n".join(out)
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-").lower() or "model"
+
+
+# ---------------------------------------------------------------------------
+# per-model content
+# ---------------------------------------------------------------------------
+@dataclass
+class _Methods:
+    """Modes by method (first n each); ``notes`` says why a method is missing."""
+
+    modes: dict[str, list] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
+
+
+def _description(path: Path) -> str:
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError):  # load_model has already validated it
+        return ""
+    d = doc.get("description", "")
+    return d if isinstance(d, str) else ""
+
+
+def _solve_all(model, n_modes: int, say: Progress) -> _Methods:
+    from .mechanics.exact import exact_model_modes
+    from .mechanics.lumped import lumped_modes
+    from .mechanics.receptance import has_exact
+    from .mechanics.solve import represented_beam, solve_modes
+
+    out = _Methods()
+    say("lumped modes (K - w^2 M)")
+    out.modes["lumped"] = lumped_modes(model.beam, model.sprung_masses)[:n_modes]
+    say("analog modes (compiled circuit, resonance finder)")
+    rep = lumped_modes(represented_beam(model), model.sprung_masses)
+    top = rep[min(n_modes, len(rep)) - 1].cpm
+    out.modes["analog"] = solve_modes(model, "analog", max_cpm=1.02 * top)[:n_modes]
+    if has_exact(model):
+        say("exact modes (continuous Euler-Bernoulli beam, Wittrick-Williams)")
+        out.modes["exact"] = exact_model_modes(model, n_modes=n_modes)
+    else:
+        b = model.beam
+        why = ("shear flexibility" if b.has_shear else "a station table (nonuniform)"
+               if not b.is_uniform else "rotary inertia")
+        out.notes["exact"] = f"exact: not applicable (continuous theory covers uniform bending-only beams; this beam has {why})"
+    return out
+
+
+def _summary_table(k: int, path: Path, model, description: str) -> str:
+    b, sc = model.beam, model.scaling
+    kind = (f"uniform: EI = {b.EI:.6g} ton-ft², μ = {b.mu:.6g} ton-sec²/ft²" if b.is_uniform
+            else f"station table ({b.source or 'inline'})")
+    rows = [
+        ("model file", str(path)),
+        ("description", description or "—"),
+        ("beam", kind),
+        ("sections N", str(b.sections)),
+        ("length l (ft)", _sig(b.length, 6)),
+        ("station spacing Δx (ft)", _sig(b.dx, 6)),
+        ("total beam mass (ton-sec²/ft)", _sig(b.total_mass, 6)),
+        ("shear flexibility", "yes (Δx/KAG per segment)" if b.has_shear else "no (bending only)"),
+        ("rotary inertia", "yes" if b.has_rotary_inertia else "no"),
+        ("sprung masses", str(len(model.sprung_masses))),
+        ("scaling λ (F per ton-sec²/ft)", _sig(sc.lam, 6)),
+        ("scaling ν (ω'/ω)", _sig(sc.nu, 6)),
+        ("scaling τ (ft)", _sig(sc.tau, 6)),
+        ("α (H per (ton-ft)⁻¹); derived τ²/(λν²)", f"{sc.alpha:.6g}; {sc.alpha_derived:.6g}"),
+        ("β (H per ft/ton); derived 1/(λν²)", f"{sc.beta:.6g}; {sc.beta_derived:.6g}"),
+    ]
+    return _table(f"summary-{k}", "Model summary", ("quantity", "value"), rows)
+
+
+def _sprung_table(k: int, model, compiled, published) -> str:
+    if not model.sprung_masses:
+        return ""
+    c = compiled.circuit
+    pub = published.sprung if published is not None else ()
+    head = ["#", "name", "station", "m (ton-sec²/ft)", "fraction of station mass", "K (ton/ft)",
+            "f0 (cpm)", "(m_s)' = Cs (µF)", "(1/K)' = Lk (H)"]
+    if pub:
+        head += ["report (m_s)' (µF)", "Cs − report (%)", "report (1/K)' (H)", "Lk − report (%)"]
+    rows = []
+    for i, s in enumerate(model.sprung_masses):
+        cs = c[f"Cs{i}"].value * 1e6
+        lk = c[f"Lk{i}"].value
+        row = [str(i + 1), s.name or "", str(s.station), _sig(s.mass, 6),
+               _sig(s.mass / float(model.beam.masses[s.station]), 4), _sig(s.K, 6), _num(s.f0_cpm, 3),
+               _sig(cs, 5), _sig(lk, 5)]
+        if pub:
+            pc, pl = pub[i] if i < len(pub) else (None, None)
+            row += [_sig(pc, 5), _pct(cs, pc), _sig(pl, 5), _pct(lk, pl)]
+        rows.append(row)
+    return _table(f"sprung-{k}", "Sprung masses and their analog elements", head, rows)
+
+
+def _component_table(k: int, model, compiled, published) -> str:
+    """Table 3 of the report: the analog's settings, read from the compiled circuit."""
+    b = model.beam
+    c = compiled.circuit
+    n = b.sections
+    pub_m = published.mass_uF if published is not None else None
+    pub_b = published.bending_H if published is not None else None
+    pub_s = published.shear_H if published is not None else None
+    pub_t = published.turns_ratio if published is not None else None
+    rot = b.rotary_inertia is not None and any(f"Cj{j}" in c for j in range(n))
+    head = ["station n", "m'_n = Cm (µF)"] + (["report (µF)"] if pub_m else [])
+    head += ["(Δx/EI)'_n = Lb (H)"] + (["report (H)"] if pub_b else [])
+    head += ["segment k"]
+    if b.has_shear:
+        head += ["(Δx/KAG)'_k = Ls (H)"] + (["report (H)"] if pub_s else [])
+    head += ["transformer Nt ratio"] + (["report ratio"] if pub_t else [])
+    if rot:
+        head += ["J'_k = Cj (µF)"]
+    rows = []
+    for i in range(n + 1):
+        row = [str(i), _sig(c[f"Cm{i}"].value * 1e6, 5)]
+        if pub_m:
+            row.append(_sig(pub_m[i], 5))
+        interior = 1 <= i <= n - 1
+        row.append(_sig(c[f"Lb{i}"].value, 5) if interior else "")
+        if pub_b:
+            row.append(_sig(pub_b[i - 1], 5) if interior else "")
+        seg = i < n
+        row.append(str(i) if seg else "")
+        if b.has_shear:
+            row.append(_sig(c[f"Ls{i}"].value, 5) if seg else "")
+            if pub_s:
+                row.append(_sig(pub_s[i], 5) if seg else "")
+        row.append(_sig(c[f"Nt{i}"].ratio, 6) if seg else "")
+        if pub_t:
+            row.append(_sig(pub_t[i], 6) if seg else "")
+        if rot:
+            row.append(_sig(c[f"Cj{i}"].value * 1e6, 5) if seg and f"Cj{i}" in c else "")
+        rows.append(row)
+    note = ("Capacitors to ground at the station nodes (masses), inductors between the rotation nodes "
+            "(bending flexibility at the interior stations), ideal transformers per segment (lever arm Δx/τ)"
+            + (", shear inductors in series with the transformer windings" if b.has_shear else "")
+            + ". Values are those of the compiled circuit (analyzer build).")
+    if pub_m:
+        note += " 'report' columns: the settings printed in the TMB report."
+    return _table(f"components-{k}", "Analog circuit components (electrical units, cf. the report's Table 3)",
+                  head, rows, note)
+
+
+def _modes_table(k: int, methods: _Methods, published, n_modes: int) -> str:
+    an = methods.modes.get("analog", [])
+    lu = methods.modes.get("lumped", [])
+    ex = methods.modes.get("exact")
+    pub_cols = list(published.frequencies_cpm.items()) if published is not None else []
+    head = ["mode", "nodes", "analog (cpm)", "lumped (cpm)", "analog − lumped (%)"]
+    if ex is not None:
+        head += ["exact (cpm)", "lumped − exact (%)", "analog − exact (%)"]
+    for label, _ in pub_cols:
+        against = published.compare_with.get(label, "analog")
+        head += [f"{label} (cpm)", f"{against} − {label} (%)"]
+    rows = []
+    count = max(len(an), len(lu), len(ex or []))
+    count = min(count, n_modes)
+
+    def cpm(lst, i):
+        return lst[i].cpm if lst is not None and i < len(lst) else None
+
+    for i in range(count):
+        a, l = cpm(an, i), cpm(lu, i)
+        nodes = (an[i] if i < len(an) else lu[i]).nodes
+        row = [str(i + 1), str(nodes), _num(a), _num(l), _pct(a, l)]
+        if ex is not None:
+            e = cpm(ex, i)
+            row += [_num(e), _pct(l, e), _pct(a, e)]
+        for label, values in pub_cols:
+            p = values[i] if i < len(values) else None
+            ours = {"analog": a, "lumped": l, "exact": cpm(ex, i)}[published.compare_with.get(label, "analog")]
+            row += [_sig(p, 6) if p is not None else "", _pct(ours, p)]
+        rows.append(row)
+    notes = list(methods.notes.values())
+    notes.append("analog: the compiled circuit's resonances (f_mech = f_elec/ν); lumped: the same 20-section "
+                 "model solved as K − ω²M; exact: continuous theory. Published values are readings of the "
+                 "1950s analyzer, with its component errors: shown side by side, not fitted.")
+    return _table(f"modes-{k}", "Natural frequencies by method", head, rows, " ".join(notes))
+
+
+def _intersections_table(k: int, curves, analog) -> str:
+    rows = []
+    for f in curves.natural_cpm:
+        near = min(analog, key=lambda m: abs(m.cpm - f)) if analog else None
+        how = "intersection" if any(abs(f - x) <= 1e-12 * f for x in curves.intersections_cpm) \
+            else "unchanged (node at the station)"
+        rows.append([_num(f), how, _num(near.cpm if near else None), _pct(f, near.cpm if near else None)])
+    return _table(f"intersections-{k}-{curves.station}",
+                  f"Receptance intersections at station {curves.station} (Equation 3 on the analog) "
+                  "against the analog's modes",
+                  ("natural frequency (cpm)", "found as", "nearest analog mode (cpm)", "difference (%)"), rows)
+
+
+# ---------------------------------------------------------------------------
+# figures
+# ---------------------------------------------------------------------------
+def _write_png(fig, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, format="png")
+    plt.close(fig)
+
+
+def _modes_figure(model, methods: _Methods, path: Path, say: Progress) -> str:
+    from . import plots
+    from .mechanics.receptance import bare_model
+    from .mechanics.shapes import match_modes
+    from .mechanics.solve import solve_modes
+
+    modes = methods.modes["analog"] or methods.modes["lumped"]
+    method = "analog" if methods.modes["analog"] else "lumped"
+    compare = None
+    label = ""
+    if model.sprung_masses:
+        say("bare-beam modes for the comparison figure")
+        bare = solve_modes(bare_model(model), method, max_cpm=1.3 * modes[-1].cpm)
+        compare = [None if j is None else bare[j] for j in match_modes(modes, bare)]
+        label = "bare beam"
+    fig = plots.mode_shapes_figure(
+        modes, title=f"{model.title}: mode shapes ({method})",
+        label="with sprung masses" if model.sprung_masses else "mode shape",
+        sprung_stations=[s.station for s in model.sprung_masses], compare=compare, compare_label=label)
+    _write_png(fig, path)
+    what = "with (solid) and without (dashed) the sprung masses, paired by shape" if compare else ""
+    return f"Mode shapes ({method}) {what}".strip()
+
+
+def _response_figure(model, curves, path: Path) -> str:
+    from . import plots
+
+    fig = plots.response_figure(curves, title=f"{model.title}: point receptance at station {curves.station}")
+    _write_png(fig, path)
+    return (f"Point receptance of the bare beam at station {curves.station} from the analog"
+            + (", the sprung masses' receptances and their intersections (natural frequencies); "
+               "effective mass below" if curves.sprung else ""))
+
+
+def _figure(file: str, caption: str) -> str:
+    return (f'<figure><img src="{_e(file)}" alt="{_e(caption)}">'
+            f"<figcaption>{_e(caption)}</figcaption></figure>")
+
+
+# ---------------------------------------------------------------------------
+# page
+# ---------------------------------------------------------------------------
+_CSS = """
+body { font-family: Georgia, 'Times New Roman', serif; max-width: 1250px; margin: 2em auto;
+       padding: 0 1em; color: #222; line-height: 1.4; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.3em; border-bottom: 1px solid #999; margin-top: 2em; }
+h3 { font-size: 1.05em; margin-top: 1.5em; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.85em; }
+caption { text-align: left; font-weight: bold; padding: 0.3em 0; }
+th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: right; }
+th { background: #eef1f5; } td:first-child, th:first-child { text-align: left; }
+#toc td, table[id^="summary"] td { text-align: left; }
+p.note { font-size: 0.8em; color: #555; max-width: 60em; }
+figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: 0.85em; color: #444; }
+"""
+
+
+def _page(sections: list[tuple[str, str, str]], models: Sequence[Path]) -> str:
+    toc = "".join(f'<li><a href="#{_e(a)}">{_e(t)}</a></li>' for a, t, _ in sections)
+    body = "\n".join(s for _, _, s in sections)
+    return f"""<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+{_MARKER}
+<title>Network-analyzer emulation report</title>
+<style>{_CSS}</style>
+</head>
+<body>
+<h1>Natural modes of beams with sprung masses: network-analyzer emulation</h1>
+<p>Models: {_e(", ".join(str(p) for p in models))}. Frequencies in cycles per minute (cpm); masses in
+ton-sec²/ft, flexibilities in (ton-ft)⁻¹ and ft/ton, springs in ton/ft; electrical values in µF, H.</p>
+<ol>{toc}</ol>
+{body}
+</body>
+</html>
+"""
+
+
+def _model_section(k: int, path: Path, model, out: Path, n_modes: int, say: Progress) -> tuple[str, str, str]:
+    from .mechanics.compile import compile_model
+    from .mechanics.published import published_for
+    from .mechanics.receptance import response_curves
+
+    compiled = compile_model(model)
+    published = published_for(model)
+    methods = _solve_all(model, n_modes, say)
+    slug = f"{k}-{_slug(path.stem)}"
+    parts = [f'<h2 id="{_e(slug)}">{k}. {_e(model.title)}</h2>',
+             _summary_table(k, path, model, _description(path))]
+    if published is not None:
+        parts.append(f'<p class="note">Recognised as a shipped GOPHER MARINER model: {_e(published.description)}.</p>')
+    parts.append(_sprung_table(k, model, compiled, published))
+    parts.append("<h3>Analog circuit</h3>")
+    parts.append(_component_table(k, model, compiled, published))
+    parts.append("<h3>Natural frequencies</h3>")
+    parts.append(_modes_table(k, methods, published, n_modes))
+
+    stations = sorted({s.station for s in model.sprung_masses}) or [0]
+    figures = []
+    say("mode-shape figure")
+    name = f"{slug}-modes.png"
+    figures.append(_figure(name, _modes_figure(model, methods, out / name, say)))
+    for st in stations:
+        say(f"receptance at station {st} (analog sweep, intersections)")
+        curves = response_curves(model, st)
+        if curves.sprung:
+            parts.append(_intersections_table(k, curves, methods.modes["analog"]))
+        name = f"{slug}-response-station{st}.png"
+        figures.append(_figure(name, _response_figure(model, curves, out / name)))
+    parts.append("<h3>Figures</h3>")
+    parts.extend(figures)
+    return slug, model.title, "\n".join(p for p in parts if p)
+
+
+def _check_target(target: Path) -> None:
+    if target.exists() and not target.is_dir():
+        raise ReportError(f"{target}: exists and is not a folder")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise ReportError(f"{target}: folder {str(parent)!r} does not exist")
+    if target.is_dir() and any(target.iterdir()):
+        index = target / "index.html"
+        try:
+            ours = index.is_file() and _MARKER in index.read_text(encoding="utf-8", errors="replace")[:2000]
+        except OSError:
+            ours = False
+        if not ours:
+            raise ReportError(f"{target}: folder is not empty and holds no analyzer report; "
+                              "refusing to replace it")
+
+
+def _install(tmp: Path, target: Path) -> None:
+    """Move the finished report into place (replacing a previous one)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private
+    if target.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+        os.rmdir(old)
+        os.rename(target, old)
+        try:
+            os.rename(tmp, target)
+        except BaseException:
+            os.rename(old, target)
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.rename(tmp, target)
+
+
+def build_report(models: Sequence[Path], target: Path, *, n_modes: int = 8,
+                 progress: Progress | None = None) -> Path:
+    """Write the report of ``models`` (TOML files) into the folder ``target``.
+
+    ``n_modes``: modes per table. ``progress`` receives one line per step.
+    Returns the path of ``index.html``. Raises :class:`AnalyzerError` (nothing
+    written) on bad input.
+    """
+    from .mechanics.modelfile import load_model
+
+    say = progress or (lambda _msg: None)
+    if n_modes < 1:
+        raise ReportError(f"modes: need at least 1, got {n_modes}")
+    target = Path(target)
+    _check_target(target)
+    loaded = [(Path(p), load_model(p)) for p in models]  # every input checked before any work
+    parent = target.parent if str(target.parent) else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
+    try:
+        sections = []
+        for k, (path, model) in enumerate(loaded, 1):
+            def step(msg: str, _k: int = k, _p: Path = path) -> None:
+                say(f"[{_k}/{len(loaded)}] {_p}: {msg}")
+            sections.append(_model_section(k, path, model, tmp, n_modes, step))
+        (tmp / "index.html").write_text(_page(sections, [p for p, _ in loaded]), encoding="utf-8")
+        _check_target(target)  # still safe to replace?
+        _install(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return target / "index.html"
+
+
+__all__ = ["GENERATOR", "ReportError", "build_report"]
