@@ -856,7 +856,10 @@ def _bench(p: _Pencil, modes: list[_Mode], w_lo: float, w_hi: float, points: int
         return {}, []
     n_modes = len(modes)
     if points is None:
-        points = int(min(20000, max(1000, 100 * n_modes)))
+        # dense enough to separate neighbouring modes; the local search below catches
+        # any mode the grid still misses, so large (sparse) systems sample more thinly
+        per_mode = 100 if p.dense else 20
+        points = int(min(20000, max(1000, per_mode * n_modes)))
     points = max(int(points), 3)
     step = (w_hi / w_lo) ** (1.0 / max(points - 1, 1))
     grid = w_lo * step ** np.arange(-2, points + 2)
@@ -921,7 +924,7 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     circuit : a :class:`Circuit` (or an assembled :class:`MnaSystem`).
     fmin_hz, fmax_hz : band, Hz, ``0 ≤ fmin < fmax``; fmin = 0 means ``1e-6·fmax``.
     points : number of log-spaced bench sweep points (default 100 per mode in the band,
-        at least 1000, at most 20000).
+        20 for systems solved by sparse LU; at least 1000, at most 20000).
     check_topology : run :func:`analyzer.topology.check` first.
 
     Returns
