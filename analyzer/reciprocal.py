@@ -574,36 +574,42 @@ class ReciprocalForm:
         from scipy.linalg import eigh_tridiagonal
 
         solve = self._shift_solver(sigma)
-        M = self.M
         n = self.n
+        if self.m_diagonal:  # the usual case: M·x is a scaling
+            mdiag = self.M.diagonal()
+
+            def Mx(x: np.ndarray) -> np.ndarray:
+                return mdiag * x if x.ndim == 1 else mdiag[:, None] * x
+        else:
+            Mx = self.M.__matmul__
         rng = np.random.default_rng(20260101)
         lams: list[float] = []
         vecs: list[np.ndarray] = []
-        m = min(n, 2 * want + 24)
+        m = min(n, (3 * want) // 2 + 24)
         for _attempt in range(6):
             if len(lams) >= want:
                 break
             L = np.hstack([locked] + [v[:, None] for v in vecs]) if (locked.size or vecs) else np.zeros((n, 0))
-            ML = M @ L
+            ML = Mx(L)
             V = np.zeros((m + 1, n))  # basis vectors as contiguous rows
             alpha = np.zeros(m)
             beta = np.zeros(m)
             v = rng.standard_normal(n)
             for _ in range(2):
                 v -= L @ (ML.T @ v)
-            v /= math.sqrt(v @ (M @ v))
+            v /= math.sqrt(v @ Mx(v))
             V[0] = v
             steps = m
             for j in range(m):
-                Mv = M @ V[j]
+                Mv = Mx(V[j])
                 w = solve(Mv)
                 alpha[j] = w @ Mv
                 for _ in range(2):  # full reorthogonalization against basis and locked vectors
-                    Mw = M @ w
+                    Mw = Mx(w)
                     w -= (V[:j + 1] @ Mw) @ V[:j + 1]
                     if L.shape[1]:
                         w -= L @ (ML.T @ w)
-                bnorm = math.sqrt(max(w @ (M @ w), 0.0))
+                bnorm = math.sqrt(max(w @ Mx(w), 0.0))
                 beta[j] = bnorm
                 if bnorm <= 1e-13 * abs(alpha[j]) or j == m - 1:
                     steps = j + 1
@@ -618,7 +624,7 @@ class ReciprocalForm:
             ok &= (lam >= lo) & (lam < hi)
             for i in np.flatnonzero(ok):
                 x = S[:, i] @ V[:steps]
-                x /= math.sqrt(x @ (M @ x))
+                x /= math.sqrt(x @ Mx(x))
                 lams.append(float(lam[i]))
                 vecs.append(x)
             m = min(n, 2 * m)
@@ -626,24 +632,34 @@ class ReciprocalForm:
         return np.asarray(lams), Q
 
     def _slice(self, lo: float, hi: float, c_lo: int, c_hi: int, vectors: bool, depth: int):
-        """Eigenpairs with λ in [lo, hi), split by inertia counts into Lanczos-sized slices."""
-        cnt = c_hi - c_lo
-        if cnt <= 0:
+        """Eigenpairs with λ in [lo, hi), split by inertia counts into Lanczos-sized slices.
+
+        Returns (λ (k,), Q (n, k)), Q's columns M-orthonormal.
+        """
+        lams: list[np.ndarray] = []
+        vecs: list[np.ndarray] = []
+        stack = [(lo, hi, c_lo, c_hi, depth)]
+        while stack:
+            a, b, ca, cb, d = stack.pop()
+            cnt = cb - ca
+            if cnt <= 0:
+                continue
+            if cnt > SLICE_MAX and d < 60:
+                mid = 0.5 * (a + b)
+                cm = self.count_below(math.sqrt(mid) / (2 * math.pi))
+                stack += [(mid, b, cm, cb, d + 1), (a, mid, ca, cm, d + 1)]
+                continue
+            lam, Q = self._lanczos(0.5 * (a + b), a, b, cnt, np.zeros((self.n, 0)))
+            if lam.size != cnt and d < 60 and (b - a) > 1e-13 * b:
+                mid = 0.5 * (a + b)
+                cm = self.count_below(math.sqrt(mid) / (2 * math.pi))
+                stack += [(mid, b, cm, cb, d + 1), (a, mid, ca, cm, d + 1)]
+                continue
+            lams.append(lam)
+            vecs.append(Q)
+        if not lams:
             return np.zeros(0), np.zeros((self.n, 0))
-
-        def split():
-            mid = 0.5 * (lo + hi)
-            c_mid = self.count_below(math.sqrt(mid) / (2 * math.pi))
-            a = self._slice(lo, mid, c_lo, c_mid, vectors, depth + 1)
-            b = self._slice(mid, hi, c_mid, c_hi, vectors, depth + 1)
-            return np.concatenate([a[0], b[0]]), np.hstack([a[1], b[1]])
-
-        if cnt > SLICE_MAX and depth < 60:
-            return split()
-        lam, Q = self._lanczos(0.5 * (lo + hi), lo, hi, cnt, np.zeros((self.n, 0)))
-        if lam.size != cnt and depth < 60 and (hi - lo) > 1e-13 * hi:
-            return split()
-        return lam, Q
+        return np.concatenate(lams), np.hstack(vecs)
 
     # ---- sweep -------------------------------------------------------------------------
     def _probe_matrix(self, probes: list[str] | None) -> sp.csr_matrix:
