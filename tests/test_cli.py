@@ -86,7 +86,7 @@ def test_resonances_table_is_readable():
 
 @pytest.mark.parametrize("text, line, words", [
     ("t\nR1 a 0 1k\nQ1 a b c npn\n.end\n", 3, "Q1"),
-    ("t\nR1 a 0 1x\n.end\n", 2, "R1"),
+    ("t\nR1 a 0 xyz\n.end\n", 2, "R1"),
     ("t\nR1 a 0 {k*2}\n.end\n", 2, "k"),
     ("t\nR1 a 0\n+ \n.end\n", 2, "R1"),
     ("t\nC1 a 0 1u\nC2 b c 1u\nI1 0 a AC 1\n.ac lin 3 1 10\n.end\n", 3, "ground"),

@@ -73,9 +73,20 @@ def test_beam_deck_written_the_spice_way_runs_unchanged():
 
 
 def test_beam_with_ideal_transformers_matches_its_spice_form():
-    """beam20.cir (N transformers) exported to E/F decks equals ngspice's answer."""
+    """beam20.cir (N transformers) exported to an E/F deck: ngspice and we agree on it,
+    and without the deck's leak resistors it is the same circuit as the original."""
     circuit = parse_file(NETLISTS / "beam20.cir")
-    _compare(circuit, export_ngspice(circuit))
+    deck = export_ngspice(circuit)
+    # the exported deck carries 1 TΩ leaks for ngspice's operating point: solve
+    # exactly that circuit on our side too
+    _compare(parse(deck), deck)
+    expanded = parse(export_ngspice(circuit, leak_resistance=None))
+    f = circuit.ac.frequencies()
+    mask = _away_from_resonances(circuit, f)
+    a, b = sweep(circuit, f[mask]), sweep(expanded, f[mask])
+    for node in circuit.nodes:
+        np.testing.assert_allclose(b.voltage(node), a.voltage(node), rtol=1e-9,
+                                   atol=1e-9 * np.abs(a.voltage(node)).max())
 
 
 def test_controlled_sources_and_coupling():
