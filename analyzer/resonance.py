@@ -88,6 +88,8 @@ PARTICIPATION_WARN = 1e-6
 POLE_RATIO = 1e6
 #: the band's lower edge when fmin = 0, as a fraction of fmax
 LOW_EDGE = 1e-6
+#: sparse path: regions holding more eigenvalues than this are split before Arnoldi
+SLICE_MAX = 24
 _TWO_PI = 2.0 * math.pi
 
 
@@ -658,7 +660,7 @@ def _sparse_eigen(p: _Pencil, lo: float, hi: float, count: Callable[[list[comple
         else:
             want = max(2 * n + 4, n + 8)
         got: list[_Cluster] = []
-        for _ in range(3):
+        for _ in range(3 if n is None or n <= SLICE_MAX else 0):  # big regions: split first
             cand = _arnoldi_near(p, centre, want)
             cand = cand[[_inside(poly, complex(c), 1e-12) for c in cand]]
             got = []
@@ -682,9 +684,10 @@ def _sparse_eigen(p: _Pencil, lo: float, hi: float, count: Callable[[list[comple
             if c is not None:
                 found.append(c)
                 continue
-        # split along the longer side, slightly off centre (never through the axis)
+        # split across the band (or, for a very flat box, across its width), slightly off
+        # centre so that the cut never runs along the imaginary axis
         for frac in (0.5123, 0.4871, 0.5377):
-            if xmax - xmin > ymax - ymin:
+            if xmax - xmin > 50 * (ymax - ymin):
                 v, axis = xmin + frac * (xmax - xmin), "x"
             else:
                 v, axis = ymin + frac * (ymax - ymin), "y"
