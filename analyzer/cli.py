@@ -323,6 +323,8 @@ def cmd_response(args) -> None:
     station = _check_station(args, model)
     if args.max_cpm is not None and not args.max_cpm > 0:
         raise CliError(f"--max-cpm {args.max_cpm:g}: must be positive")
+    if args.points < 10:
+        raise CliError(f"--points {args.points}: need at least 10")
     curves = response_curves(model, station, max_cpm=args.max_cpm, points=args.points)
     if not curves.sprung:
         print(f"{args.model}: note: no sprung mass at station {station}; "

@@ -36,7 +36,8 @@ refine with Brent's method. Poles of R are found from the analog itself as the
 + → − sign changes of R on the frequency grid, refined as zeros of 1/R. Beam modes
 with a node at the station are not poles of R (the drive cannot excite them); they
 are natural frequencies of the combined system too, unchanged by the sprung mass,
-and are listed separately (from the lumped model of the same beam).
+and are listed separately (from the lumped model of the beam the analog represents).
+Dampers are ignored in the sprung-mass curves (the undamped natural frequencies).
 """
 from __future__ import annotations
 
