@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,6 @@ from analyzer.mechanics.receptance import (
     effective_mass, exact_point_receptance, lumped_point_receptance, receptance_from_voltage,
     response_curves, sprung_receptance,
 )
-from pathlib import Path
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
