@@ -506,6 +506,12 @@ def _clusters(z: np.ndarray) -> list[np.ndarray]:
     return [np.array(g) for g in groups]
 
 
+def _collide(a: _Cluster, b: _Cluster) -> bool:
+    """Did two separately refined groups converge onto a common eigenvalue?"""
+    d = np.abs(a.z[:, None] - b.z[None, :])
+    return bool(np.any(d <= 1e-12 * np.abs(b.z)[None, :]))
+
+
 def _refine_group(p: _Pencil, z0: np.ndarray, X0: np.ndarray, Y0: np.ndarray,
                   fixed: int = 0) -> _Cluster | None:
     """Refine a group; None if it does not converge to eigenvalues near its start."""
@@ -584,6 +590,7 @@ def _dense_eigen(p: _Pencil, lo: float, hi: float, notes: list[str]
     pick = finite & (z.imag >= lo * (1 - 1e-6)) & (z.imag <= hi * (1 + 1e-6))
     idx = np.nonzero(pick)[0]
     clusters: list[_Cluster] = []
+    chosen: list[np.ndarray] = []  # the QZ indices behind each cluster
     for g in _clusters(z[idx]):
         sel = idx[g]
         c = _refine_group(p, z[sel], vr[:, sel], vl[:, sel])
@@ -592,8 +599,21 @@ def _dense_eigen(p: _Pencil, lo: float, hi: float, notes: list[str]
                          f"{abs(z[sel][0].imag) * p.s0 / _TWO_PI:.6g} Hz (QZ value that does "
                          "not refine to an eigenvalue: ill-conditioned infinite eigenvalues)")
             continue
-        clusters.append(c)
-        z[sel] = c.z  # (same multiset, refined) for the deflated count
+        if clusters and _collide(clusters[-1], c):
+            # two groups converged onto one eigenvalue: refine them together as a block
+            both = np.concatenate([chosen[-1], sel])
+            merged = _refine_group(p, z[both], vr[:, both], vl[:, both])
+            if merged is None:
+                notes.append(f"two eigenvalue estimates near {c.z[0].imag * p.s0 / _TWO_PI:.6g} Hz "
+                             "refine to one value; kept once")
+                continue
+            clusters.pop()
+            chosen.pop()
+            c, sel = merged, both
+        if c is not None:
+            clusters.append(c)
+            chosen.append(sel)
+            z[sel] = c.z  # (same multiset, refined) for the deflated count
     # growing modes anywhere in the spectrum (active elements, wrong polarities)
     growing = finite & (z.real > 1e-8 * np.abs(z)) & (np.abs(z) >= 1e-6 * min(lo, 1.0)) \
         & (np.abs(z) < 1e8)
@@ -773,17 +793,24 @@ class _Peak:
     ratio: float  # refined height / larger sampled neighbour
 
 
-def _response(p: _Pencil, omega: np.ndarray) -> np.ndarray:
-    """``(F,)`` total response R = Σ_n |V_n|² (V², inf at an exact pole)."""
+def _node_voltages(p: _Pencil, omega: np.ndarray) -> np.ndarray:
+    """``(F, n_nodes)`` node voltages driven by the circuit's sources (V; inf at a pole)."""
     x = p.solve_omegas(omega)
-    v = x[:, :p.nn] * p.d2[None, :p.nn]
+    return x[:, :p.nn] * p.d2[None, :p.nn]
+
+
+def _response(p: _Pencil, omega: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """``(F,)`` response R = Σ_n w_n·|V_n|² (V²; all w_n = 1 by default; inf at a pole)."""
+    v = _node_voltages(p, omega)
     with np.errstate(over="ignore", invalid="ignore"):
-        r = np.sum(np.abs(v) ** 2, axis=1)
+        a = np.abs(v) ** 2
+        r = np.sum(a if weights is None else a * weights[None, :], axis=1)
     r[~np.isfinite(r)] = np.inf
     return r
 
 
-def _inv_r_slope(p: _Pencil, omega: float) -> tuple[float, float]:
+def _inv_r_slope(p: _Pencil, omega: float, weights: np.ndarray | None = None
+                 ) -> tuple[float, float]:
     """``(d(1/R)/dω, R)`` at one frequency; (0, inf) exactly at a pole."""
     z = 1j * omega / p.s0
     try:
@@ -794,20 +821,27 @@ def _inv_r_slope(p: _Pencil, omega: float) -> tuple[float, float]:
     dx = -f.solve((1j / p.s0) * (p.Cs @ x))
     v = x[:p.nn] * p.d2[:p.nn]
     dv = dx[:p.nn] * p.d2[:p.nn]
-    r = float(np.sum(np.abs(v) ** 2))
+    w = np.ones(p.nn) if weights is None else weights
+    r = float(np.sum(w * np.abs(v) ** 2))
     if not np.isfinite(r) or r == 0:
         return 0.0, (math.inf if not np.isfinite(r) else 0.0)
-    dr = 2.0 * float(np.sum((v.conj() * dv).real))
+    dr = 2.0 * float(np.sum(w * (v.conj() * dv).real))
     return -(dr / r) / r, r
 
 
-def _peaks_on_grid(p: _Pencil, omega: np.ndarray) -> list[_Peak]:
-    """Local maxima of R on a grid, each refined by Brent on d(1/R)/dω."""
+def _peaks_on_grid(p: _Pencil, omega: np.ndarray, ref: str = "neighbours",
+                   weights: np.ndarray | None = None) -> list[_Peak]:
+    """Local maxima of R (see :func:`_response`) on a grid, each refined by Brent on
+    d(1/R)/dω.
+
+    A peak's ``ratio`` is its refined height over the larger of its two sampled
+    neighbours (``ref="neighbours"``) or over the lower end of the grid (``"ends"``).
+    """
     from scipy.optimize import brentq
 
     if omega.size < 3:
         return []
-    r = _response(p, omega)
+    r = _response(p, omega, weights)
     inner = np.nonzero((r[1:-1] > r[:-2]) & (r[1:-1] >= r[2:]))[0] + 1
     peaks: list[_Peak] = []
     for i in inner:
@@ -815,7 +849,7 @@ def _peaks_on_grid(p: _Pencil, omega: np.ndarray) -> list[_Peak]:
             peaks.append(_Peak(float(omega[i]), math.inf))
             continue
         pts = (omega[i - 1], omega[i], omega[i + 1])
-        vals = [_inv_r_slope(p, w) for w in pts]
+        vals = [_inv_r_slope(p, w, weights) for w in pts]
         if any(math.isinf(v[1]) for v in vals):
             w = pts[[math.isinf(v[1]) for v in vals].index(True)]
             peaks.append(_Peak(float(w), math.inf))
@@ -831,12 +865,13 @@ def _peaks_on_grid(p: _Pencil, omega: np.ndarray) -> list[_Peak]:
             w = float(omega[i])
         else:
             try:
-                w = brentq(lambda t: _inv_r_slope(p, t)[0], br[0], br[1],
+                w = brentq(lambda t: _inv_r_slope(p, t, weights)[0], br[0], br[1],
                            xtol=1e-15 * br[0], rtol=1e-15, maxiter=200)
             except (ValueError, RuntimeError):
                 w = float(omega[i])
-        rw = _inv_r_slope(p, w)[1]
-        ratio = rw / max(r[i - 1], r[i + 1]) if max(r[i - 1], r[i + 1]) > 0 else math.inf
+        rw = _inv_r_slope(p, w, weights)[1]
+        base = max(r[i - 1], r[i + 1]) if ref == "neighbours" else min(r[0], r[-1])
+        ratio = rw / base if base > 0 else math.inf
         peaks.append(_Peak(float(w), float(ratio)))
     return peaks
 
@@ -897,16 +932,36 @@ def _bench(p: _Pencil, modes: list[_Mode], w_lo: float, w_hi: float, points: int
     for k, m in enumerate(modes):
         if k in matched or m.participation < PARTICIPATION_MIN:
             continue
-        h = 3.0 * rel
         if abs(m.z.real) > UNDAMPED_RTOL * abs(m.z):
-            h = max(h, 4.0 * abs(m.z.real) / abs(m.z))
-        local = omegas[k] * (1.0 + np.linspace(-h, h, 48))
+            # damped: a linear grid over a few bandwidths
+            h = max(3.0 * rel, 4.0 * abs(m.z.real) / abs(m.z))
+            local, ref = omegas[k] * (1.0 + np.linspace(-h, h, 48)), "neighbours"
+        else:
+            # undamped: close in on the pole geometrically from both sides, so a weakly
+            # driven mode (small residue) still stands out above its background
+            d = 10.0 ** -np.arange(3.0, 13.5, 0.5)
+            local, ref = omegas[k] * np.concatenate([1 - d, (1 + d)[::-1]]), "ends"
         local = local[local > 0]
-        for pk in _peaks_on_grid(p, local):
+        for pk in _peaks_on_grid(p, local, ref):
             if lossless and pk.ratio < POLE_RATIO:
                 continue
             if assign(pk, [k]):
                 peaks.append(pk)
+                break
+        if k in matched or ref == "ends":
+            continue
+        # a damped mode masked in the total response may still peak at a single node
+        # (the bench operator probes node by node): the nodes where the mode is largest
+        v = _node_voltages(p, local)
+        mags = np.abs(v)
+        has_max = np.any((mags[1:-1] > mags[:-2]) & (mags[1:-1] >= mags[2:]), axis=0)
+        shape = np.abs(m.x[:p.nn])
+        for node in [n for n in np.argsort(-shape) if has_max[n]][:8]:
+            w = np.zeros(p.nn)
+            w[node] = 1.0
+            hit = next((pk for pk in _peaks_on_grid(p, local, ref, w) if assign(pk, [k])), None)
+            if hit is not None:
+                peaks.append(hit)
                 break
     if unmatched:
         fs = ", ".join(f"{pk.omega / _TWO_PI:.10g}" for pk in unmatched[:10])

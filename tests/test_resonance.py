@@ -401,3 +401,13 @@ def test_sparse_path_beam_and_lossy_ladder(sparse_path):
     assert rel_err(res.frequencies_hz * 2 * np.pi, wd[sel]) < REL
     assert rel_err([r.q for r in res.resonances], w0[sel] / (2 * a)) < 1e-8
     assert res.count == res.eigen_count == int(sel.sum())
+
+
+def test_weakly_driven_mode_is_still_seen_on_the_bench():
+    """A drive almost at a node (participation ~1e-8): the pole is there, narrow."""
+    ckt = lc_ladder(9, 1e-3, 1e-6, "fixed-fixed", drive=5)
+    ckt.current_source("I2", "0", "v4", ac=1e-7)
+    res = find_resonances(ckt, 1.0, 1e5)
+    assert all(r.excited for r in res.resonances)
+    assert min(r.participation for r in res.resonances) < 1e-7
+    assert res.warnings == []
