@@ -14,8 +14,9 @@ import scipy.sparse as sp
 from .circuit import Circuit, canonical_node
 from .errors import SingularCircuitError
 
-# Dense batched solves are faster than per-point sparse LU for small systems.
-DENSE_LIMIT = 120
+# Dense batched solves beat per-point sparse LU only for small systems (measured
+# crossover near 60 unknowns on a 2-core machine).
+DENSE_LIMIT = 48
 # Memory budget for one batch of dense (F, N, N) complex matrices, bytes.
 DENSE_BATCH_BYTES = 64 * 2**20
 
