@@ -21,12 +21,14 @@ Method (:func:`find_resonances`):
      region whose count is not matched is split and searched again.
 
 2. **Independent count** of the eigenvalues in the search region
-   ``T = {s : ω_lo ≤ Im s ≤ ω_hi, |Re s| ≤ Im s}`` (every mode with ``Q > 1/√2``):
-   the argument principle on ``arg det A(s)`` around ``T``, with steps certified
-   zero-free by ``σ_min(A(s)) > |Δs|·‖C‖``. For lossless LC + ideal-transformer
-   networks the exact Sturm count of :mod:`analyzer.reciprocal` is used instead when
-   that module is available (see :func:`_reciprocal_counter`, the marked hook). A count
-   that disagrees with the eigen-analysis is reported in ``warnings``.
+   ``T = {s : ω_lo ≤ Im s ≤ ω_hi, |Re s| ≤ Im s}`` (every mode with ``Q > 1/√2``): the
+   argument principle on ``det A(s)`` from LU factorisations along the boundary of
+   ``T``. In the dense path the QZ eigenvalues are divided out first
+   (``g = det A / Π(s − s_k)``), so that ``g`` winds only around what QZ missed (a
+   zero) or invented (a pole) and the contour is cheap to follow. For lossless LC +
+   ideal-transformer networks the exact Sturm count of :mod:`analyzer.reciprocal` is
+   used instead (see :func:`_reciprocal_counter`, the marked hook). A count that
+   disagrees with the eigen-analysis is reported in ``warnings``.
 
 3. **Refinement**: two-sided (block) Rayleigh-quotient iteration on the pencil with
    an LU factorisation at the current shift, to the last few ulps (≪ 1e-9 relative);
@@ -36,12 +38,14 @@ Method (:func:`find_resonances`):
 4. **Bench emulation**: the circuit's own sources are swept over the band (log
    spacing), the peaks of the total response ``R(ω) = Σ_n |V_n|²`` are detected and
    each refined by Brent's method on ``d(1/R)/dω`` (a smooth, simple zero even at a
-   lossless pole) to ~1e-14 relative. Each peak is matched with an eigenvalue:
-   ``excited`` is True when a matching peak was seen; an eigenvalue the sources drive
-   (modal participation ≥ :data:`PARTICIPATION_WARN`) but with no peak, and a peak with
-   no eigenvalue, are reported in ``warnings``. For a lossless network only genuine
-   poles count as peaks (finite maxima between two transmission zeros are not
-   resonances).
+   lossless pole) to ~1e-14 relative. Each peak is matched with an eigenvalue (within
+   1e-7 relative, or a bandwidth 1/Q for a damped mode). A driven mode (participation ≥
+   :data:`PARTICIPATION_MIN`) that the grid missed is looked for closer: geometrically
+   towards an undamped pole, over a few bandwidths and node by node for a damped one.
+   ``excited`` is True when a matching peak was seen; a driven mode (participation ≥
+   :data:`PARTICIPATION_WARN`) with no peak, and a peak with no eigenvalue, are
+   reported in ``warnings``. For a lossless network only genuine poles count as peaks
+   (finite maxima between two transmission zeros are not resonances).
 
 Mode vectors: the null vector ``x`` of ``A(s)`` (node voltages, then branch currents,
 as in :mod:`analyzer.mna`). Normalisation rule: the reference node is the first node

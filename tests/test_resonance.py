@@ -358,6 +358,7 @@ def test_damped_sprung_mass_matches_quadratic_eigenproblem():
             assert all(isinstance(v, complex) for v in r.voltages.values())
             assert_normalised(r)
     assert res.count == res.eigen_count == 20
+    assert all(r.excited for r in res.resonances) and res.warnings == []
 
 
 # ---- the sparse path --------------------------------------------------------------------------------
@@ -411,3 +412,35 @@ def test_weakly_driven_mode_is_still_seen_on_the_bench():
     assert all(r.excited for r in res.resonances)
     assert min(r.participation for r in res.resonances) < 1e-7
     assert res.warnings == []
+
+
+def test_count_disagreement_is_reported(monkeypatch):
+    monkeypatch.setattr(resonance, "_reciprocal_counter", lambda c: (lambda w1, w2: 99))
+    res = find_resonances(lc_ladder(5, 1e-3, 1e-6, "fixed-free"), 1.0, 1e5)
+    assert len(res.resonances) == 5  # the eigen-analysis is still reported ...
+    assert any("independent count" in w and "99" in w for w in res.warnings)  # ... flagged
+
+
+def test_argument_principle_count_in_the_dense_path(monkeypatch):
+    monkeypatch.setattr(resonance, "_reciprocal_counter", lambda c: None)
+    w = beam_mech_modes()[0]
+    res = find_resonances(beam_circuit(drive=0), 1.0, 1.05 * NU * w.max() / (2 * np.pi))
+    assert res.count_method == "argument-principle"
+    assert res.count == res.eigen_count == 19 and res.warnings == []
+
+
+def test_winding_count_counts_zeros_and_deflated_values():
+    """The argument principle alone (no deflation) counts the ladder's modes in a band;
+    a fake 'known' eigenvalue inside shows up as a pole (−1)."""
+    from analyzer.mna import MnaSystem
+
+    n, l, c = 10, 1e-3, 1e-6
+    w = ladder_omegas(n, l, c, "fixed-free")
+    w_lo, w_hi = 0.5 * (w[2] + w[3]), 0.5 * (w[6] + w[7])  # modes 4..7 inside
+    s0 = math.sqrt(w_lo * w_hi)
+    p = resonance._Pencil(MnaSystem.assemble(lc_ladder(n, l, c, "fixed-free")), s0)
+    region = resonance._region(w_lo / s0, w_hi / s0)
+    assert resonance._winding_count(p, region) == 4
+    fake = np.array([0.1 * w_lo / s0 + 1j * 0.5 * (w_lo + w_hi) / s0])
+    assert resonance._winding_count(p, region, fake) == 3
+    assert resonance._winding_count(p, region, 1j * w[3:7] / s0) == 0
