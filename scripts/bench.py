@@ -140,6 +140,11 @@ def analyzer_command() -> list[str] | None:
 def child_main(task: str, deck_path: str, arg: str) -> None:
     """Entry of ``bench.py --child TASK DECK ARG``: prints one JSON line of timings."""
     import numpy as np
+    # import what the solvers import lazily, so the timed region holds only the work
+    # (whole-process rows include the imports)
+    import scipy.linalg  # noqa: F401
+    import scipy.sparse.csgraph  # noqa: F401
+    import scipy.sparse.linalg  # noqa: F401
 
     t0 = time.perf_counter()
     from analyzer.netlist import parse_file
