@@ -383,6 +383,8 @@ class Circuit:
     def __init__(self, title: str = "", ac: AcSpec | None = None):
         self.title = title
         self.ac = ac
+        #: free-text lines the writer emits as ``*`` comments (not part of equality)
+        self.notes: list[str] = []
         self._elements: dict[str, Element] = {}
 
     # ---- container -------------------------------------------------------

@@ -237,8 +237,13 @@ def cmd_build(args) -> None:
     from .mechanics.modelfile import load_model
     from .netlist import write
 
+    from .circuit import AcSpec
+    from .mechanics.solve import analog_band_hz
+
     model = load_model(args.model)
-    compiled = compile_model(model)
+    # the .ac line spans the model's elastic modes, so the netlist sweeps as it is
+    fmin, fmax = analog_band_hz(model)
+    compiled = compile_model(model, ac=AcSpec("lin", args.points, fmin, fmax))
     _emit(write(compiled.circuit), args.output)
 
 
@@ -478,6 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="compile a beam / sprung-mass model (TOML) into its analog netlist")
     b.add_argument("model")
     b.add_argument("-o", "--output", metavar="NETLIST", help="default: stdout")
+    b.add_argument("--points", type=_positive_int, default=2000,
+                   help="points of the netlist's .ac lin line (default 2000)")
     b.set_defaults(func=cmd_build)
 
     m = sub.add_parser("modes", help="natural frequencies (cpm) and mode shapes of a model")

@@ -819,6 +819,7 @@ def write(circuit: Circuit) -> str:
     """
     title = " ".join(circuit.title.splitlines())
     lines = [title]
+    lines += [f"* {note}".rstrip() for text in circuit.notes for note in text.splitlines()]
     lines += [_element_line(e) for e in circuit]
     if circuit.ac is not None:
         a = circuit.ac

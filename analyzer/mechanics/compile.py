@@ -39,7 +39,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from ..circuit import Circuit
+from ..circuit import AcSpec, Circuit
 from ..errors import ModelError
 from .model import Model, Scaling
 from .modes import Mode, make_mode, real_mode_vector
@@ -91,8 +91,12 @@ class CompiledCircuit:
         return np.asarray(elec_hz) / self.scaling.nu
 
 
-def compile_model(model: Model, drive_station: int = 0, title: str | None = None) -> CompiledCircuit:
-    """Build the analog circuit of ``model`` (see the module docstring for the layout)."""
+def compile_model(model: Model, drive_station: int = 0, title: str | None = None,
+                  ac: AcSpec | None = None) -> CompiledCircuit:
+    """Build the analog circuit of ``model`` (see the module docstring for the layout).
+
+    ``ac`` becomes the circuit's ``.ac`` analysis (electrical Hz), if given.
+    """
     beam = model.beam
     sc = model.scaling
     n = beam.sections
@@ -102,7 +106,8 @@ def compile_model(model: Model, drive_station: int = 0, title: str | None = None
         raise ModelError(f"drive_station: {drive_station} is out of range 0..{n}")
     lam, nu, tau = sc.lam, sc.nu, sc.tau
     ratio = beam.dx / tau
-    c = Circuit(title if title is not None else model.title)
+    c = Circuit(title if title is not None else model.title, ac=ac)
+    c.notes.extend(_notes(model, drive_station))
     meaning: dict[str, NodeMeaning] = {}
 
     for i, m in enumerate(beam.masses):
@@ -135,6 +140,27 @@ def compile_model(model: Model, drive_station: int = 0, title: str | None = None
         station_nodes=tuple(f"v{i}" for i in range(n + 1)),
         sprung_nodes=tuple(f"u{i}" for i in range(len(model.sprung_masses))),
     )
+
+
+def _notes(model: Model, drive_station: int) -> list[str]:
+    """Comment lines that say what the compiled netlist stands for."""
+    sc, beam = model.scaling, model.beam
+    kinds = "bending and shear" if beam.has_shear else "bending only"
+    lines = [
+        f"Electrical analog of a {beam.sections}-section free-free beam ({kinds}),",
+        f"{len(model.sprung_masses)} sprung mass(es); compiled by `analyzer build`.",
+        f"Scalings: lambda = {sc.lam:g} F/(ton-s^2/ft), nu = {sc.nu:g}, tau = {sc.tau:g} ft,",
+        f"  alpha = {sc.alpha:.6g} H/(ton-ft)^-1, beta = {sc.beta:.6g} H/(ft/ton).",
+        "Voltages: v<n> = velocity of station n, a<k> = tau x angular velocity of",
+        "  segment k, w<k> = lever end of segment k, u<i> = velocity of sprung mass i.",
+        "Currents: lambda*nu x force. Mechanical frequency = electrical / nu; cpm = 60 Hz.",
+        f"Drive: Idrive, 1 A into v{drive_station} (a force at station {drive_station}).",
+    ]
+    for i, s in enumerate(model.sprung_masses):
+        f0 = math.sqrt(s.K / s.mass) * 60.0 / TWO_PI
+        lines.append(f"Sprung mass {i}: station {s.station}, m = {s.mass:g} ton-s^2/ft, "
+                     f"K = {s.K:g} ton/ft (f0 = {f0:.4g} cpm).")
+    return lines
 
 
 def _is_rigid(shape: np.ndarray, x: np.ndarray, tol: float = 1e-6) -> bool:
