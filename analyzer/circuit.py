@@ -17,7 +17,7 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar, Iterable, Iterator, Protocol
+from typing import ClassVar, Iterator, Protocol
 
 from .errors import Location, NetlistError
 
@@ -439,11 +439,6 @@ class Circuit:
     def __repr__(self) -> str:
         return f"Circuit({self.title!r}, {len(self)} elements, {len(self.nodes)} nodes)"
 
-    def copy(self) -> "Circuit":
-        import copy
-
-        return copy.deepcopy(self)
-
     # ---- builders ----------------------------------------------------------
     def resistor(self, name: str, n1: str, n2: str, value: float) -> Resistor:
         return self.add(Resistor(name, n1, n2, float(value)))
@@ -513,12 +508,7 @@ class Circuit:
                         e.location,
                     )
 
-    def sources(self) -> list[Element]:
-        return [e for e in self._elements.values() if isinstance(e, (VoltageSource, CurrentSource))]
-
     def is_lossless(self) -> bool:
+        """True when the circuit has no resistor (nothing dissipates energy)."""
         return not any(isinstance(e, Resistor) for e in self._elements.values())
 
-
-def elements_of(circuit: Circuit, *types: type[Element]) -> Iterable[Element]:
-    return (e for e in circuit if isinstance(e, types))
