@@ -62,6 +62,13 @@ __all__ = ["ReciprocalForm", "reciprocal_form"]
 _TRIPLE_RTOL = 1e-9
 #: below this many DOFs the eigenproblem is solved densely
 DENSE_EIG_N = 200
+#: up to this many DOFs, a band holding at least DENSE_ALL_FRACTION of the spectrum is
+#: solved densely too (one O(n³) LAPACK call beats n/SLICE_MAX shift-invert slices)
+DENSE_ALL_N = 6000
+DENSE_ALL_FRACTION = 0.25
+#: dense eigenvalues below this fraction of the largest are refined together by
+#: Rayleigh–Ritz through the factor G (forming K loses them to rounding)
+LOW_BLOCK_RTOL = 1e-8
 #: below this many unknowns of H a sweep is one batched dense solve
 DENSE_SWEEP_N = 120
 #: modal superposition for sweeps when n <= MODAL_N and points >= MODAL_POINTS_PER_DOF * n
@@ -414,6 +421,9 @@ class ReciprocalForm:
         self.m_diagonal = (M - sp.diags(M.diagonal())).count_nonzero() == 0
         self._build_h()
         self._modal_cache = None
+        self._dense_cache = None
+        #: injected node currents i (A), (n_nodes,) complex (set by reciprocal_form)
+        self.injection: np.ndarray | None = None
         #: (found, expected) eigenvalue counts of the last :meth:`eigen` call
         self.last_certificate: tuple[int, int] | None = None
 
@@ -475,6 +485,44 @@ class ReciprocalForm:
         raise AnalyzerError("could not bound the spectrum")
 
     # ---- eigen -------------------------------------------------------------------------
+    def eigenpairs(self, fmin_hz: float, fmax_hz: float) -> tuple[np.ndarray, np.ndarray]:
+        """Eigenpairs of K − ω²M with frequency in ``[fmin_hz, fmax_hz)`` (Hz), ascending.
+
+        Returns ``(λ (k,) rad²/s², Q (n, k))``, Q's columns M-orthonormal. The number found
+        is checked against :meth:`count_below` at both ends (``last_certificate``; a
+        mismatch is a RuntimeWarning).
+        """
+        if not fmax_hz >= fmin_hz:
+            raise ValueError(f"need fmin <= fmax, got {fmin_hz!r}, {fmax_hz!r}")
+        lo = (2 * math.pi * max(fmin_hz, 0.0)) ** 2
+        c_lo = self.count_below(fmin_hz)
+        c_hi = self.count_below(fmax_hz)
+        expected = c_hi - c_lo
+        if expected == 0:
+            self.last_certificate = (0, 0)
+            return np.zeros(0), np.zeros((self.n, 0))
+        hi = (2 * math.pi * fmax_hz) ** 2 if math.isfinite(fmax_hz) else math.inf
+        if self.n <= DENSE_EIG_N:
+            lam, Q = self._dense_modes()
+            keep = (lam >= lo) & (lam < hi)
+            lam, Q = lam[keep], Q[:, keep]
+        elif self.n <= DENSE_ALL_N and expected >= DENSE_ALL_FRACTION * self.n_massive:
+            lam, Q = self._dense_with_sliced_bottom(lo, hi, c_lo, c_hi)
+        else:
+            if not math.isfinite(hi):
+                hi = self._lambda_upper()
+            lam, Q = self._slice(lo, hi, c_lo, c_hi, True, depth=0)
+            o = np.argsort(lam)
+            lam, Q = lam[o], Q[:, o]
+        self.last_certificate = (lam.size, expected)
+        if lam.size != expected:
+            warnings.warn(
+                f"eigenvalue count {lam.size} differs from the inertia count {expected} "
+                f"in [{fmin_hz:g}, {fmax_hz:g}) Hz (an eigenvalue at a band edge?)",
+                RuntimeWarning, stacklevel=2,
+            )
+        return lam, Q
+
     def eigen(self, fmin_hz: float, fmax_hz: float, *, vectors: bool = True,
               normalize: str = "max") -> tuple[np.ndarray, np.ndarray | None]:
         """All natural frequencies in ``[fmin_hz, fmax_hz)`` (Hz) and their node shapes.
@@ -486,28 +534,15 @@ class ReciprocalForm:
         (numerically) 0 Hz. Completeness: the number found is checked against
         :meth:`count_below` at both ends (stored in ``last_certificate``).
         """
-        if not fmax_hz >= fmin_hz:
-            raise ValueError(f"need fmin <= fmax, got {fmin_hz!r}, {fmax_hz!r}")
-        lo = (2 * math.pi * max(fmin_hz, 0.0)) ** 2
-        c_lo = self.count_below(fmin_hz)
-        c_hi = self.count_below(fmax_hz)
-        expected = c_hi - c_lo
-        if expected == 0:
-            self.last_certificate = (0, 0)
-            return np.zeros(0), (np.zeros((0, len(self.nodes))) if vectors else None)
-        hi = (2 * math.pi * fmax_hz) ** 2 if math.isfinite(fmax_hz) else self._lambda_upper()
-        if self.n <= DENSE_EIG_N:
-            lam, Q = self._dense_modes()
-            keep = (lam >= lo) & (lam < hi)
-            lam, Q = lam[keep], Q[:, keep]
-        else:
-            lam, Q = self._slice(lo, hi, c_lo, c_hi, vectors, depth=0)
-            o = np.argsort(lam)
-            lam, Q = lam[o], (Q[:, o] if Q is not None else None)
-        self.last_certificate = (lam.size, expected)
-        if lam.size != expected:
+        if normalize not in ("max", "mass"):
+            raise ValueError(f"normalize must be 'max' or 'mass', got {normalize!r}")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lam, Q = self.eigenpairs(fmin_hz, fmax_hz)
+        found, expected = self.last_certificate
+        if found != expected:
             warnings.warn(
-                f"eigenvalue count {lam.size} differs from the inertia count {expected} "
+                f"eigenvalue count {found} differs from the inertia count {expected} "
                 f"in [{fmin_hz:g}, {fmax_hz:g}) Hz (an eigenvalue at a band edge?)",
                 RuntimeWarning, stacklevel=2,
             )
@@ -520,31 +555,96 @@ class ReciprocalForm:
             peak = shapes[np.arange(shapes.shape[0]), idx]
             peak[peak == 0] = 1.0
             shapes = shapes / peak[:, None]
-        elif normalize != "mass":
-            raise ValueError(f"normalize must be 'max' or 'mass', got {normalize!r}")
         return freq, shapes
 
-    def _dense_modes(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every finite eigenpair, densely: λ (k,) rad²/s², Q (n, k) M-orthonormal.
+    def _dense_with_sliced_bottom(self, lo: float, hi: float, c_lo: int, c_hi: int
+                                  ) -> tuple[np.ndarray, np.ndarray]:
+        """Most of the spectrum of a big network: dense, with the bottom by slicing.
 
-        Massless DOFs are condensed statically: Kc = K_mm − K_mw·K_ww⁻¹·K_wm.
+        Dense eigenvalues are Rayleigh quotients through G, whose relative error grows
+        like ε·(λ_max/λ)^½; below ``LOW_BLOCK_RTOL·λ_max`` (the lowest dozen modes of a
+        2,000-section beam) they are replaced by shift-invert Lanczos on H(ω), which
+        keeps ~1e-12. The cut lies midway (geometrically) in a gap of the dense values
+        and is certified by an inertia count like the band edges.
+        """
+        lamD, QD = self._dense_modes()
+        top = float(lamD[-1]) if lamD.size else 0.0
+        j = int(np.searchsorted(lamD, LOW_BLOCK_RTOL * top))  # lamD[:j] below the threshold
+        while j < lamD.size and lamD[j] <= 0:
+            j += 1
+        if j >= lamD.size or lamD[j] >= hi or j == 0:
+            keep = (lamD >= lo) & (lamD < hi)
+            return lamD[keep], QD[:, keep]
+        cut = math.sqrt(lamD[j - 1] * lamD[j]) if lamD[j - 1] > 0 else 0.5 * lamD[j]
+        parts_l, parts_q = [], []
+        if cut > lo:
+            c_cut = self.count_below(math.sqrt(cut) / (2 * math.pi))
+            lamL, QL = self._slice(lo, cut, c_lo, c_cut, True, depth=0)
+            o = np.argsort(lamL)
+            parts_l.append(lamL[o])
+            parts_q.append(QL[:, o])
+        a = int(np.searchsorted(lamD, max(lo, cut)))
+        b = int(np.searchsorted(lamD, hi))
+        parts_l.append(lamD[a:b])
+        parts_q.append(QD[:, a:b])
+        return np.concatenate(parts_l), np.hstack(parts_q)
+
+    def _dense_modes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every finite eigenpair, densely: λ (k,) rad²/s², Q (n, k) M-orthonormal, ascending.
+
+        Massless DOFs are condensed statically: Kc = K_mm − K_mw·K_ww⁻¹·K_wm. With a
+        diagonal mass matrix the problem is scaled to the standard one
+        D·Kc·D (D = M^-1/2). Forming K squares the conditioning, so the eigenvalues are
+        then recomputed as Rayleigh quotients through the factor, λ = ‖G·q‖²/(qᵀMq):
+        the error of a Rayleigh quotient is quadratic in the vector's, which brings the
+        lowest modes of a long beam from ~1e-5 back to ~1e-11 relative.
         """
         from scipy.linalg import eigh, solve
 
-        K, M = self.K.toarray(), self.M.toarray()
+        if self._dense_cache is not None:
+            return self._dense_cache
         m, w = ~self.massless, self.massless
-        Kc = K[np.ix_(m, m)]
-        S = None
         if w.any():
+            K, M = self.K.toarray(), self.M.toarray()
+            Kc = K[np.ix_(m, m)]
             S = -solve(K[np.ix_(w, w)], K[np.ix_(w, m)], assume_a="pos")
             Kc = Kc + K[np.ix_(m, w)] @ S
-        lam, psi = eigh(Kc, M[np.ix_(m, m)])
+            Mm = M[np.ix_(m, m)]
+        else:
+            S = None
+            Kc = self.K.toarray()
+            Mm = None
+        if self.m_diagonal:
+            d = 1.0 / np.sqrt(self.M.diagonal()[m])
+            lam, psi = eigh(d[:, None] * Kc * d[None, :], overwrite_a=True, check_finite=False)
+            psi *= d[:, None]
+        else:
+            lam, psi = eigh(Kc, Mm if Mm is not None else self.M.toarray(), check_finite=False)
         Q = np.zeros((self.n, lam.size))
         Q[m] = psi
         if S is not None:
             Q[w] = S @ psi
-        lam = np.where(np.abs(lam) <= 1e-12 * max(abs(lam).max(initial=0), 1e-300), 0.0, lam)
-        return lam, Q
+        top = max(float(np.max(np.abs(lam), initial=0.0)), 1e-300)
+        # the bottom of the spectrum (rigid-body modes and the modes within ~1e8·ε·top
+        # of them, which the dense solve mixes): Rayleigh–Ritz through the factor
+        p = int(np.searchsorted(lam, LOW_BLOCK_RTOL * top, side="right"))
+        low = slice(0, p)  # eigh's values are ascending
+        if p:
+            X = Q[:, low]
+            GX = np.asarray(self.G @ X)
+            theta, Y = eigh(GX.T @ GX, X.T @ np.asarray(self.M @ X), check_finite=False)
+            theta = np.where(theta <= 1e-15 * max(float(theta.max()), 1e-300), 0.0, theta)
+            Q[:, low] = X @ Y
+            lam[low] = theta
+        rest = slice(p, lam.size)
+        if p < lam.size:
+            X = Q[:, rest]
+            GX = np.asarray(self.G @ X)
+            lam[rest] = np.einsum("ij,ij->j", GX, GX) / np.einsum("ij,ij->j", X, np.asarray(self.M @ X))
+        lam = np.maximum(lam, 0.0)
+        o = np.argsort(lam, kind="stable")
+        self._dense_cache = (lam[o], Q[:, o])
+        return self._dense_cache
 
     def _shift_solver(self, sigma: float):
         """x ↦ (K − σM)⁻¹·x through one sparse LU of H(√σ) (σ > 0); x (n,) or (n, k)."""
@@ -910,4 +1010,6 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
         offdiag = (Mmm - sp.diags(Mmm.diagonal())).count_nonzero()
         if offdiag and _neg_pivots(Mmm) != 0:
             return None  # singular mass matrix without zero rows
-    return ReciprocalForm(K, M, T, G, nodes, load)
+    form = ReciprocalForm(K, M, T, G, nodes, load)
+    form.injection = inj
+    return form

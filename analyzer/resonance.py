@@ -68,13 +68,26 @@ import warnings as _warnings
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
+from collections.abc import Mapping
+
 import numpy as np
-import scipy.linalg as la
 import scipy.sparse as sp
 
 from .circuit import Circuit
 from .errors import AnalyzerError
 from .mna import MnaSystem
+
+
+class _LazyLinalg:
+    """``scipy.linalg``, imported on first use (it costs ~0.2 s of start-up)."""
+
+    def __getattr__(self, name):
+        import scipy.linalg
+
+        return getattr(scipy.linalg, name)
+
+
+la = _LazyLinalg()
 
 #: dense QZ up to this many MNA unknowns; sparse shift-invert above
 DENSE_EIG_LIMIT = 500
@@ -975,10 +988,252 @@ def _bench(p: _Pencil, modes: list[_Mode], w_lo: float, w_hi: float, points: int
     return matched, sorted(pk.omega for pk in peaks)
 
 
+# ---- the reciprocal (lossless) path ---------------------------------------------------------------
+
+#: reciprocal path: the bench grid sweep is run up to this many DOFs (above, the exact
+#: modal participation alone decides ``excited``)
+RECIPROCAL_BENCH_N = 400
+
+
+class _ArrayMap(Mapping):
+    """Read-only mapping name → value over one row of a shared array (built lazily)."""
+
+    __slots__ = ("_keys", "_index", "_row", "_real")
+
+    def __init__(self, keys: list[str], index: dict[str, int], row: np.ndarray, real: bool):
+        self._keys, self._index, self._row, self._real = keys, index, row, real
+
+    def __getitem__(self, key):
+        v = self._row[self._index[key]]
+        return float(v.real) if self._real else complex(v)
+
+    def __iter__(self):
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __repr__(self) -> str:
+        return repr(dict(self.items()))
+
+
+class _LazyCurrents(Mapping):
+    """Branch currents of one mode, computed from its node voltages on first access.
+
+    ``A(s)·[v; i] = 0`` is solved for the branch currents ``i`` in the least-squares
+    sense (exact for an eigenvector) on the circuit's MNA matrices.
+    """
+
+    def __init__(self, shared: dict, s: complex, v: np.ndarray):
+        self._shared, self._s, self._v, self._cache = shared, s, v, None
+
+    def _values(self) -> dict[str, complex]:
+        if self._cache is None:
+            sh = self._shared
+            if "system" not in sh:
+                sh["system"] = MnaSystem.assemble(sh["circuit"])
+            system = sh["system"]
+            nn = len(system.nodes)
+            A = (system.G + self._s * system.C).tocsc()
+            An, Ab = A[:, :nn], A[:, nn:]
+            rhs = -(An @ self._v)
+            if Ab.shape[1] == 0:
+                i = np.zeros(0, dtype=complex)
+            elif Ab.shape[0] <= 1500:
+                i = np.linalg.lstsq(Ab.toarray(), rhs, rcond=None)[0]
+            else:
+                from scipy.sparse.linalg import spsolve
+
+                AbH = Ab.conj().T.tocsc()
+                i = spsolve((AbH @ Ab).tocsc(), AbH @ rhs)
+            self._cache = {b: complex(i[j]) for j, b in enumerate(system.branches)}
+        return self._cache
+
+    def __getitem__(self, key):
+        return self._values()[key]
+
+    def __iter__(self):
+        return iter(self._values())
+
+    def __len__(self) -> int:
+        return len(self._values())
+
+    def __repr__(self) -> str:
+        return repr(self._values())
+
+
+def _reciprocal_form_of(circuit: Circuit):
+    """The :mod:`analyzer.reciprocal` form of a lossless circuit, or None."""
+    if not circuit.is_lossless():
+        return None
+    try:
+        from .reciprocal import reciprocal_form
+
+        return reciprocal_form(circuit)
+    except (ImportError, AnalyzerError, NotImplementedError, ValueError, TypeError,
+            np.linalg.LinAlgError):
+        return None
+
+
+def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
+                           points: int | None, result: ResonanceResult) -> ResonanceResult:
+    """Resonances of a lossless reciprocal network from the real symmetric K − ω²M.
+
+    The eigenpairs come from :meth:`ReciprocalForm.eigenpairs`: dense or spectrum
+    slicing, complete by construction and certified by the inertia counts at the band
+    edges (``count`` / ``eigen_count``). Every mode is undamped (Q = None); its node
+    voltages are jω·T·q, normalised by the module's rule (real). ``participation`` is
+    |qᵀ·Tᵀi|/(‖T·q‖·‖i‖), the modal force of the sources, exactly; a lossless mode
+    with a non-zero modal force is a pole of the bench response, so ``excited`` is
+    participation ≥ PARTICIPATION_MIN and ``peak_hz`` the mode's frequency. For
+    networks up to :data:`RECIPROCAL_BENCH_N` DOFs the bench is also swept on a log
+    grid (the fast reciprocal sweep) and every sampled response maximum must bracket
+    a driven mode, else it is reported in ``warnings``.
+    """
+    import warnings as _w
+
+    notes = result.warnings
+    result.method = "reciprocal-eigen"
+    result.count_method = "reciprocal-sturm"
+    lo_hz, hi_hz = f_lo * (1 - 1e-10), fmax_hz * (1 + 1e-10)
+    with _w.catch_warnings():
+        _w.simplefilter("ignore", RuntimeWarning)
+        lam, Q = form.eigenpairs(lo_hz, hi_hz)
+    found, expected = form.last_certificate
+    result.count, result.eigen_count = expected, found
+    result.zero_eigenvalues = form.count_below(1e-6 * f_lo)
+    if found != expected:
+        notes.append(f"independent count ({result.count_method}) finds {expected} "
+                     f"eigenvalue(s) with {f_lo:g} <= f <= {fmax_hz:g} Hz and Q > 0.707, the "
+                     f"eigen-analysis {found}")
+    nodes = list(form.nodes)
+    nn = len(nodes)
+    index = {nd: i for i, nd in enumerate(nodes)}
+    k = lam.size
+    omega = np.sqrt(np.maximum(lam, 0.0))
+    # node shapes φ = T·q, one mode per row, and the modal forces qᵀ·Tᵀi
+    S = np.ascontiguousarray(np.asarray(form.T @ Q).T) if k else np.zeros((0, nn))
+    inj = form.injection if form.injection is not None else np.zeros(nn, dtype=complex)
+    force = Q.T @ form.load if k else np.zeros(0, dtype=complex)
+    # degenerate groups: the deterministic basis of the general path (identity at pivots)
+    multiplicity = np.ones(k, dtype=int)
+    group = np.arange(k)
+    i = 0
+    while i < k:
+        j = i + 1
+        while j < k and omega[j] - omega[j - 1] <= CLUSTER_RTOL * omega[j]:
+            j += 1
+        m = j - i
+        if m > 1:
+            V = S[i:j].T  # (nn, m)
+            if nn >= m:
+                _, _, piv = la.qr(V.T, pivoting=True, mode="economic")
+                pivots = np.sort(piv[:m])
+                Tm = np.linalg.inv(V[pivots])
+                S[i:j] = (V @ Tm).T
+                force[i:j] = Tm.T @ force[i:j]
+            w_mean = float(np.mean(omega[i:j]))
+            omega[i:j] = w_mean
+            multiplicity[i:j] = m
+            group[i:j] = i
+        i = j
+    # normalisation: reference node = first within 1e-9 of the largest |v|, made positive
+    mags = np.abs(S)
+    big = mags.max(axis=1) if nn else np.ones(k)
+    big[big == 0] = 1.0
+    ref = np.argmax(mags >= (1 - 1e-9) * big[:, None], axis=1) if nn else np.zeros(k, dtype=int)
+    sign = np.sign(S[np.arange(k), ref]) if nn else np.ones(k)
+    sign[sign == 0] = 1.0
+    scale = sign * big
+    S /= scale[:, None]
+    inj_norm = float(np.linalg.norm(inj))
+    if inj_norm > 0 and k:
+        # ‖T·q‖ = big·‖S_i‖ after the normalisation
+        part = np.abs(force) / (big * np.linalg.norm(S, axis=1) * inj_norm)
+    else:
+        part = np.zeros(k)
+    # residuals ‖(K − λM)q‖/((‖K‖ + λ‖M‖)‖q‖) through the factor
+    if k:
+        GQ = np.asarray(form.G @ Q)
+        R = np.asarray(form.G.T @ GQ) - np.asarray(form.M @ Q) * lam[None, :]
+        knorm = _norm2(form.G) ** 2
+        mnorm = float(abs(form.M).sum(axis=1).max()) if form.M.nnz else 0.0
+        resid = np.linalg.norm(R, axis=0) / ((knorm + lam * mnorm) * np.linalg.norm(Q, axis=0))
+    else:
+        resid = np.zeros(0)
+    excited = part >= PARTICIPATION_MIN
+    driven = bool(np.any(inj))
+    if not driven:
+        notes.append("no independent source with a non-zero AC value: the bench sweep was "
+                     "skipped and no mode is marked excited")
+        excited[:] = False
+    elif form.n <= RECIPROCAL_BENCH_N and k:
+        _reciprocal_bench(form, omega[excited], _TWO_PI * f_lo, _TWO_PI * fmax_hz, points, notes)
+    result.bench_peaks_hz = [float(w / _TWO_PI) for w in omega[excited]]
+    shared = {"circuit": circuit}
+    for r in range(k):
+        s = complex(0.0, float(omega[r]))
+        v = S[r]
+        result.resonances.append(Resonance(
+            frequency_hz=float(omega[r] / _TWO_PI), voltages=_ArrayMap(nodes, index, v, True),
+            q=None, excited=bool(excited[r]), omega=float(omega[r]), s=s, damping_ratio=0.0,
+            currents=_LazyCurrents(shared, s, v), participation=float(part[r]),
+            peak_hz=float(omega[r] / _TWO_PI) if excited[r] else None,
+            multiplicity=int(multiplicity[r]), residual=float(resid[r])))
+    return result
+
+
+def _reciprocal_bench(form, driven_omega: np.ndarray, w_lo: float, w_hi: float,
+                      points: int | None, notes: list[str]) -> None:
+    """Cross-check: sweep the sources (log grid), every sampled maximum of
+    R = Σ|V_n|² must bracket a driven mode's frequency."""
+    n_modes = driven_omega.size
+    points = int(min(20000, max(1000, 100 * n_modes))) if points is None else max(int(points), 3)
+    step = (w_hi / w_lo) ** (1.0 / max(points - 1, 1))
+    grid = w_lo * step ** np.arange(-2, points + 2)
+    # nudge grid points that sit exactly on a pole
+    if n_modes:
+        pos = np.searchsorted(driven_omega, grid)
+        for off in (0, -1):
+            near = np.clip(pos + off, 0, n_modes - 1)
+            hit = np.abs(grid - driven_omega[near]) <= 1e-12 * grid
+            grid[hit] *= 1 + 1e-9
+    try:
+        v = form.sweep(grid / _TWO_PI)
+    except AnalyzerError:
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        r = np.sum(np.abs(v) ** 2, axis=1)
+    inner = np.nonzero((r[1:-1] > r[:-2]) & (r[1:-1] >= r[2:]))[0] + 1
+    bad = []
+    for i in inner:
+        a, b = grid[i - 1], grid[i + 1]
+        if not (w_lo * (1 - 1e-9) <= grid[i] <= w_hi * (1 + 1e-9)):
+            continue
+        j = np.searchsorted(driven_omega, a)
+        if j < n_modes and driven_omega[j] <= b:
+            continue
+        # no mode here: a pole the eigen-analysis missed, or a finite maximum between
+        # two transmission zeros (not a resonance)? a pole grows on a fine grid
+        fine = np.geomspace(a, b, 401)
+        try:
+            rf = np.sum(np.abs(form.sweep(fine / _TWO_PI)) ** 2, axis=1)
+        except AnalyzerError:
+            rf = np.array([np.inf])
+        if np.max(rf) >= 1e3 * r[i]:
+            bad.append(grid[i])
+    if bad:
+        fs = ", ".join(f"{w / _TWO_PI:.10g}" for w in bad[:10])
+        more = f" … ({len(bad)} in all)" if len(bad) > 10 else ""
+        notes.append(f"bench sweep: response peak(s) at {fs}{more} Hz match no eigenvalue of "
+                     "the network")
+
+
 # ---- public entry point ---------------------------------------------------------------------------
 
 def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float, *,
-                    points: int | None = None, check_topology: bool = True) -> ResonanceResult:
+                    points: int | None = None, check_topology: bool = True,
+                    method: str = "auto", form=None) -> ResonanceResult:
     """Every resonance of ``circuit`` with ``fmin_hz ≤ f ≤ fmax_hz`` (see module docstring).
 
     Parameters
@@ -988,6 +1243,11 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     points : number of log-spaced bench sweep points (default 100 per mode in the band,
         20 for systems solved by sparse LU; at least 1000, at most 20000).
     check_topology : run :func:`analyzer.topology.check` first.
+    method : ``"auto"`` (default): lossless reciprocal networks (C, L, K, ideal
+        transformers, current sources) take the real symmetric path of
+        :mod:`analyzer.reciprocal` (see :func:`_reciprocal_resonances`), every other
+        circuit the general MNA path; ``"general"`` / ``"reciprocal"`` force one.
+    form : a :class:`~analyzer.reciprocal.ReciprocalForm` of ``circuit`` already built.
 
     Returns
     -------
@@ -1001,20 +1261,32 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     fmin_hz, fmax_hz = float(fmin_hz), float(fmax_hz)
     if not (math.isfinite(fmin_hz) and math.isfinite(fmax_hz)) or fmin_hz < 0 or fmax_hz <= fmin_hz:
         raise AnalyzerError(f"resonance band needs 0 <= fmin < fmax, got {fmin_hz:g} .. {fmax_hz:g} Hz")
-    if isinstance(circuit, MnaSystem):
-        system = circuit
-        circuit = system.circuit
-        if check_topology:
-            from .topology import check
+    if method not in ("auto", "general", "reciprocal"):
+        raise ValueError(f"method must be 'auto', 'general' or 'reciprocal', got {method!r}")
+    system = circuit if isinstance(circuit, MnaSystem) else None
+    circuit = system.circuit if system is not None else circuit
+    if method != "general" and form is None:
+        circuit.resolve_references()
+        form = _reciprocal_form_of(circuit)
+    if method == "general":
+        form = None
+    elif method == "reciprocal" and form is None:
+        raise AnalyzerError("method 'reciprocal': the circuit is not a lossless reciprocal "
+                            "network (C, L, K, ideal transformers, current sources)")
+    if check_topology:
+        from .topology import check
 
-            check(circuit)
-    else:
-        if check_topology:
-            from .topology import check
-
-            check(circuit)
-        system = MnaSystem.assemble(circuit)
+        # a reciprocal form certifies a regular pencil (independent constraints, a
+        # nonsingular mass matrix and massless block): the graph checks suffice
+        check(circuit, matrix=form is None)
     f_lo = max(fmin_hz, LOW_EDGE * fmax_hz)
+    if form is not None:
+        result = ResonanceResult([], [], fmin_hz=f_lo, fmax_hz=fmax_hz)
+        if form.n == 0:
+            return result
+        return _reciprocal_resonances(circuit, form, f_lo, fmax_hz, points, result)
+    if system is None:
+        system = MnaSystem.assemble(circuit)
     w_lo, w_hi = _TWO_PI * f_lo, _TWO_PI * fmax_hz
     # Band edges nudged outward so a resonance exactly at fmin or fmax is inside.
     w_lo_c, w_hi_c = w_lo * (1 - 1e-10), w_hi * (1 + 1e-10)

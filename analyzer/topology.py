@@ -66,7 +66,7 @@ _MAX_LISTED = 12
 _CURRENT_DEFINED = (CurrentSource, VCCS, CCCS)
 
 
-def check(circuit: Circuit, *, numerical: bool = True) -> None:
+def check(circuit: Circuit, *, numerical: bool = True, matrix: bool = True) -> None:
     """Raise :class:`TopologyError` if ``circuit`` cannot be solved at any frequency.
 
     Parameters
@@ -75,6 +75,9 @@ def check(circuit: Circuit, *, numerical: bool = True) -> None:
         :meth:`Circuit.resolve_references` computing coupling mutual inductances).
     numerical : also run the numerical rank check (two dense SVDs, or sparse LUs for
         more than :data:`NUMERIC_DENSE_LIMIT` unknowns).
+    matrix : run checks 4 and 5 on the assembled MNA matrices. Callers holding a
+        certificate of regularity (a :mod:`analyzer.reciprocal` form: independent
+        constraints, nonsingular mass and massless blocks) skip them.
 
     Raises
     ------
@@ -89,8 +92,12 @@ def check(circuit: Circuit, *, numerical: bool = True) -> None:
     circuit.resolve_references()
     if len(circuit) == 0:
         return
-    _check_ground(circuit)
-    _check_current_cutsets(circuit)
+    if not _all_grounded(circuit, True):
+        _check_ground(circuit)
+    if not _all_grounded(circuit, False):
+        _check_current_cutsets(circuit)
+    if not matrix:
+        return
     system = MnaSystem.assemble(circuit)
     _check_structural(system)
     if numerical:
@@ -115,6 +122,30 @@ def _edges(circuit: Circuit, *, current_defined: bool = True
             if not current_defined and isinstance(e, _CURRENT_DEFINED):
                 continue
             yield e.n1, e.n2, e.name, e
+
+
+def _all_grounded(circuit: Circuit, current_defined: bool) -> bool:
+    """Fast test (scipy.sparse.csgraph): every node in ground's connected component.
+
+    The common case; only when it fails is the networkx graph built to name the
+    floating parts (``_check_ground`` / ``_check_current_cutsets``).
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    nodes = circuit.nodes
+    index = {n: i + 1 for i, n in enumerate(nodes)}
+    index["0"] = 0
+    a, b = [], []
+    for n1, n2, _, _ in _edges(circuit, current_defined=current_defined):
+        a.append(index[n1])
+        b.append(index[n2])
+    if not a or 0 not in a and 0 not in b:
+        return False
+    n = len(nodes) + 1
+    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)).tocsr()
+    _, label = connected_components(g, directed=False)
+    return bool(np.all(label == label[0]))
 
 
 def _graph(circuit: Circuit, *, current_defined: bool = True):

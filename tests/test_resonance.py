@@ -17,6 +17,16 @@ from analyzer.resonance import Resonance, ResonanceResult, find_resonances
 REL = 1e-9
 
 
+@pytest.fixture(scope="module", params=["auto", "general"], autouse=True)
+def resonance_path(request):
+    """Every test twice: lossless reciprocal circuits through the reciprocal path
+    ("auto") and through the general MNA path."""
+    with pytest.MonkeyPatch.context() as mp:
+        if request.param == "general":
+            mp.setattr(resonance, "_reciprocal_form_of", lambda c: None)
+        yield request.param
+
+
 def rel_err(a, b) -> float:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     assert a.shape == b.shape, (a.shape, b.shape)
@@ -264,7 +274,7 @@ def beam_mech_modes() -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def midship_beam_result() -> ResonanceResult:
+def midship_beam_result(resonance_path) -> ResonanceResult:
     w = beam_mech_modes()[0]
     return find_resonances(beam_circuit(drive=10), 1.0, 1.05 * NU * w.max() / (2 * np.pi))
 
@@ -366,6 +376,7 @@ def test_damped_sprung_mass_matches_quadratic_eigenproblem():
 @pytest.fixture
 def sparse_path(monkeypatch):
     monkeypatch.setattr(resonance, "DENSE_EIG_LIMIT", 0)
+    monkeypatch.setattr(resonance, "_reciprocal_form_of", lambda c: None)
 
 
 @pytest.mark.parametrize("counter", ["default", "argument-principle"])
@@ -415,6 +426,7 @@ def test_weakly_driven_mode_is_still_seen_on_the_bench():
 
 
 def test_count_disagreement_is_reported(monkeypatch):
+    monkeypatch.setattr(resonance, "_reciprocal_form_of", lambda c: None)
     monkeypatch.setattr(resonance, "_reciprocal_counter", lambda c: (lambda w1, w2: 99))
     res = find_resonances(lc_ladder(5, 1e-3, 1e-6, "fixed-free"), 1.0, 1e5)
     assert len(res.resonances) == 5  # the eigen-analysis is still reported ...
@@ -422,6 +434,7 @@ def test_count_disagreement_is_reported(monkeypatch):
 
 
 def test_argument_principle_count_in_the_dense_path(monkeypatch):
+    monkeypatch.setattr(resonance, "_reciprocal_form_of", lambda c: None)
     monkeypatch.setattr(resonance, "_reciprocal_counter", lambda c: None)
     w = beam_mech_modes()[0]
     res = find_resonances(beam_circuit(drive=0), 1.0, 1.05 * NU * w.max() / (2 * np.pi))
