@@ -97,6 +97,37 @@ def _load_circuit(path: str):
     return circuit
 
 
+def _load_solvable(path: str):
+    """Parse and check a netlist; returns ``(circuit, reciprocal form or None)``.
+
+    A lossless reciprocal circuit whose real symmetric form builds has a regular pencil
+    (the form certifies it), so only the cheap graph checks run for it (floating
+    parts, current-source cut-sets, with their messages); every other circuit gets the
+    full topology check, matrix rank included.
+    """
+    from .netlist import parse_file
+    from .topology import check
+
+    circuit = parse_file(path)
+    check(circuit, matrix=False)
+    form = None
+    if circuit.is_lossless():
+        from .reciprocal import reciprocal_form
+
+        form = reciprocal_form(circuit)
+    if form is None:
+        check(circuit)
+    return circuit, form
+
+
+def _csv_text(header: list[str], table) -> str:
+    """CSV of a float table, every value with 17 significant digits (round-trips)."""
+    fmt = ",".join(["%.17g"] * table.shape[1])
+    lines = [",".join(header)]
+    lines.extend(fmt % tuple(row) for row in table.tolist())
+    return "\n".join(lines) + "\n"
+
+
 def _frequency_axis(args, circuit):
     """Frequencies (Hz) from the command line, defaulting piecewise to ``.ac``."""
     from .sweep import frequency_points
@@ -134,10 +165,10 @@ def cmd_sweep(args) -> None:
 
     _check_output_suffix(args.output, (".csv", ".json"), "-o")
     _check_output_suffix(args.plot, (".png",), "--plot")
-    circuit = _load_circuit(args.netlist)
+    circuit, form = _load_solvable(args.netlist)
     freqs = _frequency_axis(args, circuit)
     probes = _probes(args, circuit)
-    volts = sweep_voltages(circuit, freqs, probes)  # (F, P)
+    volts = sweep_voltages(circuit, freqs, probes, form=form)  # (F, P)
 
     if args.output and args.output.lower().endswith(".json"):
         doc = {
@@ -152,9 +183,7 @@ def cmd_sweep(args) -> None:
         table[:, 0] = freqs
         table[:, 1::2] = volts.real
         table[:, 2::2] = volts.imag
-        lines = [",".join(cols)]
-        lines.extend(",".join(map(repr, row)) for row in table.tolist())
-        text = "\n".join(lines) + "\n"
+        text = _csv_text(cols, table)
     fig = None
     if args.plot:
         from . import plots
@@ -163,7 +192,8 @@ def cmd_sweep(args) -> None:
         marks = None
         if freqs.size > 1 and freqs[-1] > freqs[0]:
             lo = max(freqs[0], 1e-12)
-            marks = [r.frequency_hz for r in find_resonances(circuit, lo, freqs[-1]).resonances]
+            marks = [r.frequency_hz for r in
+                     find_resonances(circuit, lo, freqs[-1], form=form, check_topology=False).resonances]
         spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
         fig = _png_bytes(plots.sweep_figure(freqs, {p: volts[:, k] for k, p in enumerate(probes)},
                                             title=circuit.title, log_x=spacing != "lin",
@@ -192,9 +222,9 @@ def _voltage_json(v: complex):
 def cmd_resonances(args) -> None:
     from .resonance import find_resonances
 
-    circuit = _load_circuit(args.netlist)
+    circuit, form = _load_solvable(args.netlist)
     start, stop = _band(args, circuit)
-    result = find_resonances(circuit, start, stop)
+    result = find_resonances(circuit, start, stop, form=form, check_topology=False)
     for w in result.warnings:
         print(f"{args.netlist}: warning: {w}", file=sys.stderr)
     if args.json:

@@ -66,6 +66,13 @@ DENSE_EIG_N = 200
 #: solved densely too (one O(n³) LAPACK call beats n/SLICE_MAX shift-invert slices)
 DENSE_ALL_N = 6000
 DENSE_ALL_FRACTION = 0.25
+#: whole-spectrum route, narrow K (half-bandwidth ≤ this) with a diagonal M: eigenvalues
+#: by LAPACK's banded solver without vectors, vectors by inverse iteration
+BAND_EIG_MAX = 8
+#: inverse iteration needs eigenvalues at least this far apart (relative to the largest)
+INVIT_GAP_RTOL = 1e-9
+#: residual ‖K̂x − σx‖ above this × the largest eigenvalue gets a second iteration
+INVIT_RESID_RTOL = 1e-13
 #: dense eigenvalues below this fraction of the largest are refined together by
 #: Rayleigh–Ritz through the factor G (forming K loses them to rounding)
 LOW_BLOCK_RTOL = 1e-8
@@ -381,6 +388,18 @@ def _neg_pivots(A: sp.spmatrix) -> int | None:
     return int(np.count_nonzero(d < 0))
 
 
+def _from_band(ab: np.ndarray, bw: int, n: int) -> sp.csr_matrix:
+    """The sparse matrix of LAPACK general-band storage (inverse of _band_storage)."""
+    rows, cols, vals = [], [], []
+    for off in range(-bw, bw + 1):
+        j = np.arange(max(0, -off), min(n, n - off))  # column index; row = j + off
+        rows.append(j + off)
+        cols.append(j)
+        vals.append(ab[2 * bw + off, j])
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(n, n))
+
+
 def _band_storage(A: sp.spmatrix, bw: int) -> np.ndarray:
     """LAPACK general-band storage for ?gbsv with kl = ku = bw: (3·bw + 1, N)."""
     A = A.tocoo()
@@ -567,12 +586,19 @@ class ReciprocalForm:
         keeps ~1e-12. The cut lies midway (geometrically) in a gap of the dense values
         and is certified by an inertia count like the band edges.
         """
-        lamD, QD = self._dense_modes()
+        banded = self._banded_scaled_k()
+        if banded is not None:
+            lamD = self._banded_values(banded)
+            QD = None
+        else:
+            lamD, QD = self._dense_modes()
         top = float(lamD[-1]) if lamD.size else 0.0
         j = int(np.searchsorted(lamD, LOW_BLOCK_RTOL * top))  # lamD[:j] below the threshold
         while j < lamD.size and lamD[j] <= 0:
             j += 1
         if j >= lamD.size or lamD[j] >= hi or j == 0:
+            if QD is None:
+                lamD, QD = self._dense_modes()
             keep = (lamD >= lo) & (lamD < hi)
             return lamD[keep], QD[:, keep]
         cut = math.sqrt(lamD[j - 1] * lamD[j]) if lamD[j - 1] > 0 else 0.5 * lamD[j]
@@ -585,9 +611,85 @@ class ReciprocalForm:
             parts_q.append(QL[:, o])
         a = int(np.searchsorted(lamD, max(lo, cut)))
         b = int(np.searchsorted(lamD, hi))
-        parts_l.append(lamD[a:b])
-        parts_q.append(QD[:, a:b])
+        if QD is None:
+            upper = self._inverse_iteration(banded, lamD[a:b])
+            if upper is None:  # a cluster: the dense solver's orthogonal vectors instead
+                lamD, QD = self._dense_modes()
+                a = int(np.searchsorted(lamD, max(lo, cut)))
+                b = int(np.searchsorted(lamD, hi))
+                upper = (lamD[a:b], QD[:, a:b])
+        else:
+            upper = (lamD[a:b], QD[:, a:b])
+        parts_l.append(upper[0])
+        parts_q.append(upper[1])
         return np.concatenate(parts_l), np.hstack(parts_q)
+
+    def _banded_scaled_k(self):
+        """``(K̂ in LAPACK symmetric-band storage, in general-band storage, bandwidth,
+        D = M^-1/2)`` for a diagonal, nonsingular M and a narrow K; else None."""
+        if not self.m_diagonal or self.massless.any() or self.n < 2:
+            return None
+        bw = _symmetric_band(self.K)
+        if bw > BAND_EIG_MAX:
+            return None
+        d = 1.0 / np.sqrt(self.M.diagonal())
+        Kh = (sp.diags(d) @ self.K @ sp.diags(d)).tocsr()
+        n = self.n
+        upper = np.zeros((bw + 1, n))
+        for k in range(bw + 1):
+            upper[bw - k, k:] = Kh.diagonal(k)
+        return upper, _band_storage(Kh, bw), bw, d
+
+    def _banded_values(self, banded) -> np.ndarray:
+        """Every eigenvalue of K̂ (ascending), O(n²·bw) without vectors."""
+        from scipy.linalg import eig_banded
+
+        return eig_banded(banded[0], eigvals_only=True, check_finite=False)
+
+    def _inverse_iteration(self, banded, shifts: np.ndarray):
+        """Eigenpairs at the eigenvalues ``shifts`` of K̂ by inverse iteration, O(n·bw²) each.
+
+        One pivoted band LU (LAPACK ?gbsv) of K̂ − σ·I per eigenvalue from a fixed
+        random start, a second pass for the vectors whose residual is not yet at
+        rounding level; then λ = ‖Ĝ·x‖² (Rayleigh quotient through the factor). Returns
+        ``(λ (k,), Q (n, k))`` M-orthonormal, or None when two shifts are too close for
+        vectors computed independently to be orthogonal (the caller goes dense).
+        """
+        from scipy.linalg.lapack import dgbsv
+
+        _, gb, bw, d = banded
+        k, n = shifts.size, self.n
+        if k == 0:
+            return np.zeros(0), np.zeros((n, 0))
+        scale = max(float(np.max(np.abs(shifts))), 1e-300)
+        if k > 1 and float(np.min(np.diff(shifts))) <= INVIT_GAP_RTOL * scale:
+            return None
+        x0 = np.random.default_rng(20260101).standard_normal(n)
+        X = np.empty((k, n))
+        buf = np.empty_like(gb, order="F")
+        row = 2 * bw
+
+        def solve(i: int, rhs: np.ndarray) -> np.ndarray:
+            buf[:] = gb
+            buf[row] -= shifts[i]
+            _, _, x, info = dgbsv(bw, bw, buf, rhs, overwrite_ab=1)
+            if info != 0:  # exactly singular at the shift: nudge it
+                buf[:] = gb
+                buf[row] -= shifts[i] * (1 + 1e-14) + 1e-300
+                _, _, x, info = dgbsv(bw, bw, buf, rhs, overwrite_ab=1)
+            return x / np.linalg.norm(x)
+
+        for i in range(k):
+            X[i] = solve(i, x0)
+        Kh = _from_band(gb, bw, n)
+        R = np.asarray(Kh @ X.T).T - shifts[:, None] * X
+        redo = np.linalg.norm(R, axis=1) > INVIT_RESID_RTOL * scale
+        for i in np.flatnonzero(redo):
+            X[i] = solve(i, X[i].copy())
+        Q = (X * d[None, :]).T  # (n, k), M-orthonormal
+        GQ = np.asarray(self.G @ Q)
+        lam = np.einsum("ij,ij->j", GQ, GQ)
+        return lam, Q
 
     def _dense_modes(self) -> tuple[np.ndarray, np.ndarray]:
         """Every finite eigenpair, densely: λ (k,) rad²/s², Q (n, k) M-orthonormal, ascending.

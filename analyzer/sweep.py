@@ -75,19 +75,21 @@ def sweep(circuit: Circuit | MnaSystem, frequency_hz: np.ndarray) -> SweepResult
     return SweepResult(system, f, system.solve(2 * np.pi * f))
 
 
-def sweep_voltages(circuit: Circuit, frequency_hz: np.ndarray, probes: list[str]) -> np.ndarray:
+def sweep_voltages(circuit: Circuit, frequency_hz: np.ndarray, probes: list[str], *,
+                   form=None) -> np.ndarray:
     """Complex voltages of ``probes`` at each frequency, ``(F, P)`` volts.
 
     Lossless reciprocal networks (C, L, K, ideal transformers, current sources)
     take the real symmetric ``K − ω²M`` path of :mod:`analyzer.reciprocal`; every
-    other circuit is solved by general MNA.
+    other circuit is solved by general MNA. ``form``: that form, already built.
     """
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    try:
-        from .reciprocal import reciprocal_form
-    except ImportError:  # fast path not available
-        reciprocal_form = None
-    form = reciprocal_form(circuit) if reciprocal_form is not None else None
+    if form is None and circuit.is_lossless():
+        try:
+            from .reciprocal import reciprocal_form
+        except ImportError:  # fast path not available
+            reciprocal_form = None
+        form = reciprocal_form(circuit) if reciprocal_form is not None else None
     if form is not None:
         return form.sweep(f, probes)
     result = sweep(circuit, f)

@@ -12,16 +12,37 @@ normalisation), :mod:`.lumped` (K − ω²M), :mod:`.exact` (continuous theory,
 Equation 3, Wittrick–Williams), :mod:`.compile` (the analog circuit),
 :mod:`.solve` (the three methods), :mod:`.modelfile` (TOML).
 """
-from .compile import CompiledCircuit, NodeMeaning, compile_model, modes_from_resonances
-from .exact import Attachment, equation3_frequencies, exact_modes, free_free_omegas, free_free_roots
-from .lumped import assemble, lumped_modes
-from .model import (
-    Beam, Model, Scaling, SprungMass, StationTable, gopher_mariner_nonuniform,
-    gopher_mariner_uniform, read_station_table,
-)
-from .modelfile import load_model, loads_model
-from .modes import Mode
-from .solve import METHODS, solve_modes
+# The public names are imported on first use (PEP 562): ``exact`` pulls in
+# scipy.optimize (~0.1 s), which ``analyzer modes --method analog`` never needs.
+_SOURCES = {
+    "CompiledCircuit": "compile", "NodeMeaning": "compile", "compile_model": "compile",
+    "modes_from_resonances": "compile",
+    "Attachment": "exact", "equation3_frequencies": "exact", "exact_modes": "exact",
+    "free_free_omegas": "exact", "free_free_roots": "exact",
+    "assemble": "lumped", "lumped_modes": "lumped",
+    "Beam": "model", "Model": "model", "Scaling": "model", "SprungMass": "model",
+    "StationTable": "model", "gopher_mariner_nonuniform": "model",
+    "gopher_mariner_uniform": "model", "read_station_table": "model",
+    "load_model": "modelfile", "loads_model": "modelfile",
+    "Mode": "modes",
+    "METHODS": "solve", "solve_modes": "solve",
+}
+
+
+def __getattr__(name: str):
+    module = _SOURCES.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_SOURCES))
+
 
 __all__ = [
     "METHODS", "Attachment", "Beam", "CompiledCircuit", "Mode", "Model", "NodeMeaning", "Scaling",

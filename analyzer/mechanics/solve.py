@@ -12,7 +12,6 @@ import math
 
 from ..errors import ModelError
 from .compile import compile_model, modes_from_resonances
-from .exact import exact_model_modes
 from .lumped import lumped_modes
 from .model import Model
 from .modes import Mode
@@ -83,6 +82,8 @@ def solve_modes(model: Model, method: str = "analog", max_cpm: float | None = No
     if method == "lumped":
         return lumped_modes(model.beam, model.sprung_masses, max_cpm=max_cpm)
     if method == "exact":
+        from .exact import exact_model_modes  # scipy.optimize: imported only here
+
         return exact_model_modes(model, max_cpm=max_cpm)
     if method == "analog":
         return analog_modes(model, max_cpm=max_cpm)
