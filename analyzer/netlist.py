@@ -127,10 +127,16 @@ def _strip_comment(raw: str) -> str:
     return raw[: m.start()] if m else raw
 
 
+_SPECIAL_RE = re.compile(r"[=,{'(]")
+_WORD_RE = re.compile(r"\S+")
+
+
 def _tokenize(text: str, loc: Location) -> list[_Tok]:
     """Split a logical line: blanks and commas separate, ``=`` is its own token,
     ``{...}`` / ``'...'`` are expressions, and a word keeps a ``(...)`` group
     attached (``SIN(0 1 1k)`` is one token)."""
+    if not _SPECIAL_RE.search(text):  # the common line: blank-separated words only
+        return [_Tok(m.group(), "word", m.start()) for m in _WORD_RE.finditer(text)]
     toks: list[_Tok] = []
     i, n = 0, len(text)
     while i < n:

@@ -1111,13 +1111,12 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
     index = {nd: i for i, nd in enumerate(nodes)}
     k = lam.size
     omega = np.sqrt(np.maximum(lam, 0.0))
-    # node shapes φ = T·q, one mode per row, and the modal forces qᵀ·Tᵀi
-    S = np.ascontiguousarray(np.asarray(form.T @ Q).T) if k else np.zeros((0, nn))
+    # node shapes φ = T·q, one mode per column (nn, k), and the modal forces qᵀ·Tᵀi
+    S = np.asarray(form.T @ Q) if k else np.zeros((nn, 0))
     inj = form.injection if form.injection is not None else np.zeros(nn, dtype=complex)
     force = Q.T @ form.load if k else np.zeros(0, dtype=complex)
     # degenerate groups: the deterministic basis of the general path (identity at pivots)
     multiplicity = np.ones(k, dtype=int)
-    group = np.arange(k)
     i = 0
     while i < k:
         j = i + 1
@@ -1125,40 +1124,47 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
             j += 1
         m = j - i
         if m > 1:
-            V = S[i:j].T  # (nn, m)
+            V = S[:, i:j]  # (nn, m)
             if nn >= m:
                 _, _, piv = la.qr(V.T, pivoting=True, mode="economic")
                 pivots = np.sort(piv[:m])
                 Tm = np.linalg.inv(V[pivots])
-                S[i:j] = (V @ Tm).T
+                S[:, i:j] = V @ Tm
                 force[i:j] = Tm.T @ force[i:j]
-            w_mean = float(np.mean(omega[i:j]))
-            omega[i:j] = w_mean
+            omega[i:j] = float(np.mean(omega[i:j]))
             multiplicity[i:j] = m
-            group[i:j] = i
         i = j
     # normalisation: reference node = first within 1e-9 of the largest |v|, made positive
-    mags = np.abs(S)
-    big = mags.max(axis=1) if nn else np.ones(k)
-    big[big == 0] = 1.0
-    ref = np.argmax(mags >= (1 - 1e-9) * big[:, None], axis=1) if nn else np.zeros(k, dtype=int)
-    sign = np.sign(S[np.arange(k), ref]) if nn else np.ones(k)
-    sign[sign == 0] = 1.0
-    scale = sign * big
-    S /= scale[:, None]
+    if nn and k:
+        mags = np.abs(S)
+        big = mags.max(axis=0)
+        big[big == 0] = 1.0
+        ref = np.argmax(mags >= (1 - 1e-9) * big[None, :], axis=0)
+        sign = np.sign(S[ref, np.arange(k)])
+        sign[sign == 0] = 1.0
+        S /= (sign * big)[None, :]
+        snorm = np.sqrt(np.einsum("ij,ij->j", S, S))
+    else:
+        big = np.ones(k)
+        snorm = np.ones(k)
     inj_norm = float(np.linalg.norm(inj))
     if inj_norm > 0 and k:
         # ‖T·q‖ = big·‖S_i‖ after the normalisation
-        part = np.abs(force) / (big * np.linalg.norm(S, axis=1) * inj_norm)
+        part = np.abs(force) / (big * snorm * inj_norm)
     else:
         part = np.zeros(k)
     # residuals ‖(K − λM)q‖/((‖K‖ + λ‖M‖)‖q‖) through the factor
     if k:
         GQ = np.asarray(form.G @ Q)
-        R = np.asarray(form.G.T @ GQ) - np.asarray(form.M @ Q) * lam[None, :]
+        if form.m_diagonal:
+            MQ = form.M.diagonal()[:, None] * Q
+        else:
+            MQ = np.asarray(form.M @ Q)
+        R = np.asarray(form.G.T @ GQ)
+        R -= MQ * lam[None, :]
         knorm = _norm2(form.G) ** 2
         mnorm = float(abs(form.M).sum(axis=1).max()) if form.M.nnz else 0.0
-        resid = np.linalg.norm(R, axis=0) / ((knorm + lam * mnorm) * np.linalg.norm(Q, axis=0))
+        resid = np.sqrt(np.einsum("ij,ij->j", R, R) / np.einsum("ij,ij->j", Q, Q)) / (knorm + lam * mnorm)
     else:
         resid = np.zeros(0)
     excited = part >= PARTICIPATION_MIN
@@ -1173,7 +1179,7 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
     shared = {"circuit": circuit}
     for r in range(k):
         s = complex(0.0, float(omega[r]))
-        v = S[r]
+        v = S[:, r]
         result.resonances.append(Resonance(
             frequency_hz=float(omega[r] / _TWO_PI), voltages=_ArrayMap(nodes, index, v, True),
             q=None, excited=bool(excited[r]), omega=float(omega[r]), s=s, damping_ratio=0.0,
