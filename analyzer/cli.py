@@ -100,8 +100,9 @@ def _load_circuit(path: str):
 def _load_solvable(path: str):
     """Parse and check a netlist; returns ``(circuit, reciprocal form or None)``.
 
-    A lossless reciprocal circuit whose real symmetric form builds has a regular pencil
-    (the form certifies it), so only the cheap graph checks run for it (floating
+    A lossless reciprocal circuit whose real symmetric form builds with triangular
+    constraint pivots has a regular pencil (the form certifies it), so only the cheap
+    graph checks run for it (floating
     parts, current-source cut-sets, with their messages); every other circuit gets the
     full topology check, matrix rank included.
     """
@@ -115,7 +116,7 @@ def _load_solvable(path: str):
         from .reciprocal import reciprocal_form
 
         form = reciprocal_form(circuit)
-    if form is None:
+    if form is None or not form.certifies_regular:
         check(circuit)
     return circuit, form
 

@@ -209,6 +209,10 @@ def _split(circuit: Circuit) -> _Parts | None:
 # --------------------------------------------------------------------------------------
 # elimination of the constraints
 # --------------------------------------------------------------------------------------
+#: set by :func:`_choose_pivots` when a level had no private node (B_P not triangular)
+_CYCLE_SEEN = [False]
+
+
 def _choose_pivots(rows: list[dict[int, float]], n_nodes: int, has_mass: np.ndarray,
                    degree: np.ndarray) -> list[int] | None:
     """One pivot node per constraint row, chosen level by level so B_P is triangular.
@@ -237,6 +241,7 @@ def _choose_pivots(rows: list[dict[int, float]], n_nodes: int, has_mass: np.ndar
                 j = min(cands, key=lambda j: (bool(has_mass[j]), degree[j], -abs(rows[r][j])))
                 picks.append((r, j))
         if not picks:  # a cycle: no row owns a private node
+            _CYCLE_SEEN[0] = True
             r = min(alive, key=lambda r: len(rows[r]))
             cands = [j for j in rows[r] if not chosen[j]]
             if not cands:
@@ -388,18 +393,6 @@ def _neg_pivots(A: sp.spmatrix) -> int | None:
     return int(np.count_nonzero(d < 0))
 
 
-def _from_band(ab: np.ndarray, bw: int, n: int) -> sp.csr_matrix:
-    """The sparse matrix of LAPACK general-band storage (inverse of _band_storage)."""
-    rows, cols, vals = [], [], []
-    for off in range(-bw, bw + 1):
-        j = np.arange(max(0, -off), min(n, n - off))  # column index; row = j + off
-        rows.append(j + off)
-        cols.append(j)
-        vals.append(ab[2 * bw + off, j])
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(n, n))
-
-
 def _band_storage(A: sp.spmatrix, bw: int) -> np.ndarray:
     """LAPACK general-band storage for ?gbsv with kl = ku = bw: (3·bw + 1, N)."""
     A = A.tocoo()
@@ -443,6 +436,8 @@ class ReciprocalForm:
         self._dense_cache = None
         #: injected node currents i (A), (n_nodes,) complex (set by reciprocal_form)
         self.injection: np.ndarray | None = None
+        #: the form proves the circuit's MNA pencil regular (set by reciprocal_form)
+        self.certifies_regular: bool = False
         #: (found, expected) eigenvalue counts of the last :meth:`eigen` call
         self.last_certificate: tuple[int, int] | None = None
 
@@ -681,12 +676,15 @@ class ReciprocalForm:
 
         for i in range(k):
             X[i] = solve(i, x0)
-        Kh = _from_band(gb, bw, n)
-        R = np.asarray(Kh @ X.T).T - shifts[:, None] * X
-        redo = np.linalg.norm(R, axis=1) > INVIT_RESID_RTOL * scale
+        # residuals K̂x − σx, one mode per row, straight from the band storage
+        R = -shifts[:, None] * X
+        for off in range(-bw, bw + 1):  # K̂[j + off, j] = gb[2bw + off, j]
+            j = np.arange(max(0, -off), min(n, n - off))
+            R[:, j + off] += X[:, j] * gb[2 * bw + off, j][None, :]
+        redo = np.sqrt(np.einsum("ij,ij->i", R, R)) > INVIT_RESID_RTOL * scale
         for i in np.flatnonzero(redo):
             X[i] = solve(i, X[i].copy())
-        Q = (X * d[None, :]).T  # (n, k), M-orthonormal
+        Q = np.multiply(X.T, d[:, None], order="C")  # (n, k) row-major, M-orthonormal
         GQ = np.asarray(self.G @ Q)
         lam = np.einsum("ij,ij->j", GQ, GQ)
         return lam, Q
@@ -1070,7 +1068,9 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
         for row in rows:
             for j in row:
                 degree[j] += 1
+        _CYCLE_SEEN[0] = False
         pivot = _choose_pivots(rows, n_nodes, has_mass, degree)
+        triangular = not _CYCLE_SEEN[0]
         if pivot is None:
             return None
         br = [k for k, row in enumerate(rows) for _ in row]
@@ -1083,6 +1083,7 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
         T, _ = res
     else:
         T = sp.identity(n_nodes, format="csr")
+        triangular = True
 
     G = (Gn @ T).tocsr()
     G.eliminate_zeros()
@@ -1114,4 +1115,8 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
             return None  # singular mass matrix without zero rows
     form = ReciprocalForm(K, M, T, G, nodes, load)
     form.injection = inj
+    # B_P permuted triangular with a nonzero diagonal: the constraints are independent,
+    # so (with the checks above) the MNA pencil is regular and the MNA rank checks of
+    # analyzer.topology can be skipped; a cycle level (dependent windings?) is not
+    form.certifies_regular = bool(triangular and form.n > 0)
     return form

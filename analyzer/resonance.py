@@ -1004,7 +1004,10 @@ class _ArrayMap(Mapping):
         self._keys, self._index, self._row, self._real = keys, index, row, real
 
     def __getitem__(self, key):
-        v = self._row[self._index[key]]
+        row = self._row
+        if isinstance(row, _LazyShape):
+            row = self._row = row.array()
+        v = row[self._index[key]]
         return float(v.real) if self._real else complex(v)
 
     def __iter__(self):
@@ -1015,6 +1018,27 @@ class _ArrayMap(Mapping):
 
     def __repr__(self) -> str:
         return repr(dict(self.items()))
+
+
+class _LazyShape:
+    """Node voltages T·q_r of mode r, normalised (module rule), computed on first use."""
+
+    __slots__ = ("_shared", "_r", "_v")
+
+    def __init__(self, shared: dict, r: int):
+        self._shared, self._r, self._v = shared, r, None
+
+    def array(self) -> np.ndarray:
+        if self._v is None:
+            v = np.asarray(self._shared["T"] @ self._shared["Q"][:, self._r]).ravel()
+            if v.size:
+                mags = np.abs(v)
+                big = float(mags.max())
+                if big > 0:
+                    ref = int(np.argmax(mags >= (1 - 1e-9) * big))
+                    v = v / (math.copysign(big, v[ref]) if v[ref] != 0 else big)
+            self._v = v
+        return self._v
 
 
 class _LazyCurrents(Mapping):
@@ -1036,7 +1060,8 @@ class _LazyCurrents(Mapping):
             nn = len(system.nodes)
             A = (system.G + self._s * system.C).tocsc()
             An, Ab = A[:, :nn], A[:, nn:]
-            rhs = -(An @ self._v)
+            v = self._v.array() if isinstance(self._v, _LazyShape) else self._v
+            rhs = -(An @ v)
             if Ab.shape[1] == 0:
                 i = np.zeros(0, dtype=complex)
             elif Ab.shape[0] <= 1500:
@@ -1111,9 +1136,8 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
     index = {nd: i for i, nd in enumerate(nodes)}
     k = lam.size
     omega = np.sqrt(np.maximum(lam, 0.0))
-    # node shapes φ = T·q, one mode per column (nn, k), and the modal forces qᵀ·Tᵀi
-    S = np.asarray(form.T @ Q) if k else np.zeros((nn, 0))
     inj = form.injection if form.injection is not None else np.zeros(nn, dtype=complex)
+    Q = np.ascontiguousarray(Q)
     force = Q.T @ form.load if k else np.zeros(0, dtype=complex)
     # degenerate groups: the deterministic basis of the general path (identity at pivots)
     multiplicity = np.ones(k, dtype=int)
@@ -1124,33 +1148,26 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
             j += 1
         m = j - i
         if m > 1:
-            V = S[:, i:j]  # (nn, m)
+            V = np.asarray(form.T @ Q[:, i:j])  # (nn, m) node shapes
             if nn >= m:
                 _, _, piv = la.qr(V.T, pivoting=True, mode="economic")
                 pivots = np.sort(piv[:m])
                 Tm = np.linalg.inv(V[pivots])
-                S[:, i:j] = V @ Tm
+                Q[:, i:j] = Q[:, i:j] @ Tm
                 force[i:j] = Tm.T @ force[i:j]
             omega[i:j] = float(np.mean(omega[i:j]))
             multiplicity[i:j] = m
         i = j
-    # normalisation: reference node = first within 1e-9 of the largest |v|, made positive
-    if nn and k:
-        mags = np.abs(S)
-        big = mags.max(axis=0)
-        big[big == 0] = 1.0
-        ref = np.argmax(mags >= (1 - 1e-9) * big[None, :], axis=0)
-        sign = np.sign(S[ref, np.arange(k)])
-        sign[sign == 0] = 1.0
-        S /= (sign * big)[None, :]
-        snorm = np.sqrt(np.einsum("ij,ij->j", S, S))
+    # ‖T·q‖ per mode without forming the (nn, k) shapes: qᵀ(TᵀT)q
+    if k:
+        TtT = (form.T.T @ form.T).tocsr()
+        tnorm = np.sqrt(np.maximum(np.einsum("ij,ij->j", Q, np.asarray(TtT @ Q)), 0.0))
     else:
-        big = np.ones(k)
-        snorm = np.ones(k)
+        tnorm = np.zeros(0)
     inj_norm = float(np.linalg.norm(inj))
     if inj_norm > 0 and k:
-        # ‖T·q‖ = big·‖S_i‖ after the normalisation
-        part = np.abs(force) / (big * snorm * inj_norm)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            part = np.where(tnorm > 0, np.abs(force) / (tnorm * inj_norm), 0.0)
     else:
         part = np.zeros(k)
     # residuals ‖(K − λM)q‖/((‖K‖ + λ‖M‖)‖q‖) through the factor
@@ -1165,6 +1182,7 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
         knorm = _norm2(form.G) ** 2
         mnorm = float(abs(form.M).sum(axis=1).max()) if form.M.nnz else 0.0
         resid = np.sqrt(np.einsum("ij,ij->j", R, R) / np.einsum("ij,ij->j", Q, Q)) / (knorm + lam * mnorm)
+        del GQ, MQ, R
     else:
         resid = np.zeros(0)
     excited = part >= PARTICIPATION_MIN
@@ -1176,10 +1194,10 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
     elif form.n <= RECIPROCAL_BENCH_N and k:
         _reciprocal_bench(form, omega[excited], _TWO_PI * f_lo, _TWO_PI * fmax_hz, points, notes)
     result.bench_peaks_hz = [float(w / _TWO_PI) for w in omega[excited]]
-    shared = {"circuit": circuit}
+    shared = {"circuit": circuit, "T": form.T, "Q": Q}
     for r in range(k):
         s = complex(0.0, float(omega[r]))
-        v = S[:, r]
+        v = _LazyShape(shared, r)
         result.resonances.append(Resonance(
             frequency_hz=float(omega[r] / _TWO_PI), voltages=_ArrayMap(nodes, index, v, True),
             q=None, excited=bool(excited[r]), omega=float(omega[r]), s=s, damping_ratio=0.0,
@@ -1284,7 +1302,7 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
 
         # a reciprocal form certifies a regular pencil (independent constraints, a
         # nonsingular mass matrix and massless block): the graph checks suffice
-        check(circuit, matrix=form is None)
+        check(circuit, matrix=not (form is not None and form.certifies_regular))
     f_lo = max(fmin_hz, LOW_EDGE * fmax_hz)
     if form is not None:
         result = ResonanceResult([], [], fmin_hz=f_lo, fmax_hz=fmax_hz)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import shutil
@@ -96,7 +97,22 @@ def _env() -> dict:
 TIMEOUT = 900.0  # seconds per process (--timeout)
 
 
+REPEAT = 3  # runs per measurement (--repeat); the median wall time is reported
+
+
 def run_measured(cmd: list[str], cwd: str | None = None, timeout: float | None = None) -> tuple[float, float, int, str]:
+    """:func:`run_once` ``REPEAT`` times: median wall seconds, largest peak RSS."""
+    runs = []
+    for _ in range(max(1, REPEAT)):
+        wall, peak, rc, err = run_once(cmd, cwd, timeout)
+        if rc != 0:
+            return wall, peak, rc, err
+        runs.append((wall, peak))
+    walls = sorted(w for w, _ in runs)
+    return walls[len(walls) // 2], max(p for _, p in runs), 0, ""
+
+
+def run_once(cmd: list[str], cwd: str | None = None, timeout: float | None = None) -> tuple[float, float, int, str]:
     """Run ``cmd``; return (wall seconds, peak RSS MB of that process (os.wait4), exit code, stderr tail)."""
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as errf:
@@ -203,12 +219,36 @@ def child_main(task: str, deck_path: str, arg: str) -> None:
         res["work_s"] = time.perf_counter() - t
         res["modes"] = int(freq.size)
         res["certificate"] = list(rf.last_certificate)
+    elif task == "resonances":  # the resonance finder as the CLI calls it
+        from analyzer.resonance import find_resonances
+
+        fmin, fmax = (float(x) for x in arg.split(":"))
+        t = time.perf_counter()
+        result = find_resonances(circuit, fmin, fmax)
+        res["work_s"] = time.perf_counter() - t
+        res["modes"] = len(result.resonances)
+        res["certificate"] = [result.eigen_count, result.count]
+        res["method"] = result.method
     else:
         raise SystemExit(f"unknown child task {task}")
     print(json.dumps(res))
 
 
 def run_child(task: str, deck: str, arg: str = "0") -> tuple[dict | None, float, str]:
+    """:func:`run_child_once` ``REPEAT`` times; the run with the median work time."""
+    runs = []
+    for _ in range(max(1, REPEAT)):
+        doc, peak, err = run_child_once(task, deck, arg)
+        if doc is None:
+            return doc, peak, err
+        runs.append((doc, peak))
+    runs.sort(key=lambda r: r[0]["work_s"])
+    doc, _ = runs[len(runs) // 2]
+    doc["runs"] = len(runs)
+    return doc, max(p for _, p in runs), ""
+
+
+def run_child_once(task: str, deck: str, arg: str = "0") -> tuple[dict | None, float, str]:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", task, deck, arg]
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as errf:
@@ -321,19 +361,24 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
     rows.append(child_row("W3", "naive splu loop (in-process)", "naive", d3,
                           str(0 if full_baselines else naive_points), scale_to=p3))
 
-    # W4: every resonance of the 2,000-section deck (whole band)
+    # W4: every resonance of the 2,000-section deck (whole band). The highest mode of the
+    # lumped beam is below ω = 4·√(EI/μ)/Δx² (the second difference has norm ≤ 4);
+    # fmin = 0 makes the band start at 1e-6·fmax, below the first elastic mode.
     n4 = S["w4"]
     d4 = d3 if n4 == n3 else deck_file(f"beam{n4}.cir", beam_deck(n4, 10))
-    top = 1e3 * NU * (4 * n4 / LENGTH) ** 2 * (EI / MU) ** 0.5  # far above the highest mode
-    rows.append(cli_row("W4", ["resonances", d4, "--start", "1e-3", "--stop", f"{top:g}"]))
-    rows.append(child_row("W4", "reciprocal (in-process)", "recip-eigen", d4, f"0:{top:g}"))
+    top = 1.1 * NU * 4 * (EI / MU) ** 0.5 / (LENGTH / n4) ** 2 / (2 * math.pi)
+    rows.append(cli_row("W4", ["resonances", d4, "--start", "0", "--stop", f"{top:.6g}"]))
+    rows.append(child_row("W4", "resonances (in-process)", "resonances", d4, f"0:{top:.6g}"))
+    rows.append(child_row("W4", "reciprocal eigen (in-process)", "recip-eigen", d4, f"{1e-6 * top:.6g}:{top:.6g}"))
 
     # W5: resonances in a fixed band, growing N
     for n5 in S["w5"]:
         d5 = deck_file(f"beam{n5}.cir", beam_deck(n5, 10))
         rows.append(cli_row(f"W5 N={n5}", ["resonances", d5, "--start", f"{BAND_HZ[0]:g}", "--stop",
                                            f"{BAND_HZ[1]:g}"]))
-        rows.append(child_row(f"W5 N={n5}", "reciprocal (in-process)", "recip-eigen", d5,
+        rows.append(child_row(f"W5 N={n5}", "resonances (in-process)", "resonances", d5,
+                              f"{BAND_HZ[0]:g}:{BAND_HZ[1]:g}"))
+        rows.append(child_row(f"W5 N={n5}", "reciprocal eigen (in-process)", "recip-eigen", d5,
                               f"{BAND_HZ[0]:g}:{BAND_HZ[1]:g}"))
     shutil.rmtree(tmp, ignore_errors=True)
     return rows, notes
@@ -351,7 +396,7 @@ def ratios(rows: list[Row]) -> dict:
         return None if a is None or b is None or b == 0 else a / b
 
     w5 = [r for r in rows if r.workload.startswith("W5") and r.variant.startswith("analyzer")]
-    w5i = [r for r in rows if r.workload.startswith("W5") and r.variant.startswith("reciprocal")]
+    w5i = [r for r in rows if r.workload.startswith("W5") and r.variant.startswith("resonances")]
     out = {
         "W1 analyzer / import floor (target <= 2)": ratio(t("W1", "analyzer"), t("W1", "python")),
         "W2 analyzer / ngspice (target <= 1/20)": ratio(t("W2", "analyzer"), t("W2", "ngspice")),
@@ -359,9 +404,10 @@ def ratios(rows: list[Row]) -> dict:
         "W4 analyzer / naive W3 (target <= 1/5)": ratio(t("W4", "analyzer"), t("W3", "naive")),
         "W2 reciprocal in-process / ngspice": ratio(t("W2", "reciprocal"), t("W2", "ngspice")),
         "W3 reciprocal in-process / naive loop": ratio(t("W3", "reciprocal"), t("W3", "naive")),
-        "W4 reciprocal in-process / naive W3": ratio(t("W4", "reciprocal"), t("W3", "naive")),
+        "W4 resonances in-process / naive W3": ratio(t("W4", "resonances"), t("W3", "naive")),
+        "W4 reciprocal eigen in-process / naive W3": ratio(t("W4", "reciprocal eigen"), t("W3", "naive")),
     }
-    for series, label in ((w5, "analyzer"), (w5i, "reciprocal in-process")):
+    for series, label in ((w5, "analyzer"), (w5i, "resonances in-process")):
         ok = [r for r in series if r.seconds is not None]
         if len(ok) >= 2:
             out[f"W5 {label} time growth {ok[0].workload[3:]} -> {ok[-1].workload[3:]} (target <= 12)"] = (
@@ -382,7 +428,24 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"platform": platform.platform(), "cpu": cpu, "cores": os.cpu_count(),
+    mem = ""
+    try:
+        for line in open("/proc/meminfo"):
+            if line.startswith("MemTotal"):
+                mem = f"{int(line.split()[1]) / 2**20:.1f} GiB"
+                break
+    except OSError:
+        pass
+    ng = ""
+    exe = shutil.which("ngspice")
+    if exe:
+        try:
+            out = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30).stdout
+            ng = next((ln.strip("* ").strip() for ln in out.splitlines() if "ngspice-" in ln), "")
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+    return {"platform": platform.platform(), "cpu": cpu, "cores": os.cpu_count(), "memory": mem,
+            "ngspice": ng,
             "python": platform.python_version(), "numpy": numpy.__version__, "scipy": scipy.__version__,
             "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
             "date": time.strftime("%Y-%m-%d %H:%M:%S")}
@@ -399,6 +462,8 @@ def table(rows: list[Row]) -> str:
         extra = ""
         if "modes" in r.extra:
             extra = f" modes={r.extra['modes']} cert={r.extra.get('certificate')}"
+            if "method" in r.extra:
+                extra += f" {r.extra['method']}"
         if "build_s" in r.extra:
             extra += f" build={r.extra['build_s']:.3f}s"
         lines.append(f"{r.workload:<12} {r.variant:<40} {f(r.seconds, '10.3f')} {f(r.points, '7d')} "
@@ -414,13 +479,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--naive-points", type=int, default=None, help="points the naive loop is timed on")
     p.add_argument("--no-ngspice", action="store_true", help="skip the ngspice baseline")
     p.add_argument("--timeout", type=float, default=900.0, help="seconds allowed per process (default 900)")
+    p.add_argument("--repeat", type=int, default=None,
+                   help="runs per measurement, median reported (default 3; 1 with --smoke)")
     p.add_argument("--child", nargs=3, metavar=("TASK", "DECK", "ARG"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
         child_main(*args.child)
         return 0
-    global TIMEOUT
+    global TIMEOUT, REPEAT
     TIMEOUT = args.timeout
+    REPEAT = args.repeat if args.repeat is not None else (1 if args.smoke else 3)
     rows, notes = bench(args.smoke, args.full_baselines, args.naive_points, args.no_ngspice)
     r = ratios(rows)
     print(table(rows))
@@ -430,12 +498,13 @@ def main(argv: list[str] | None = None) -> int:
     for n in notes:
         print(f"note: {n}")
     if args.json:
-        doc = {"machine": machine(), "smoke": args.smoke, "rows": [asdict(x) for x in rows],
-               "ratios": r, "notes": notes}
+        doc = {"machine": machine(), "smoke": args.smoke, "repeat": REPEAT,
+               "rows": [asdict(x) for x in rows], "ratios": r, "notes": notes}
         with open(args.json, "w") as fh:
             json.dump(doc, fh, indent=1)
     failed = [x for x in rows if x.seconds is None and x.note.startswith("failed")]
-    return 1 if (args.smoke and any(x.variant.startswith("reciprocal") for x in failed)) else 0
+    # the smoke run (CI) fails when any of the project's own workloads failed
+    return 1 if (args.smoke and any(not x.variant.startswith("ngspice") for x in failed)) else 0
 
 
 if __name__ == "__main__":

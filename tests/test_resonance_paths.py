@@ -127,3 +127,24 @@ def test_reciprocal_bench_cross_check_reports_a_missed_pole(monkeypatch):
     monkeypatch.setattr(reciprocal.ReciprocalForm, "eigenpairs", drop_one)
     res = find_resonances(lc_ladder(6, 1e-3, 1e-6, "fixed-free"), 1.0, 1e5, method="reciprocal")
     assert any("match no eigenvalue" in w for w in res.warnings)
+
+
+def test_dependent_windings_are_not_certified_and_still_rejected():
+    """Two 1:1 transformers in parallel: the form builds (with a cycle of pivots) but does
+    not certify the MNA pencil, so the full topology check runs and names the fault."""
+    from analyzer.errors import TopologyError
+    from analyzer.reciprocal import reciprocal_form
+
+    ckt = Circuit("parallel windings")
+    ckt.current_source("I1", "0", "p", ac=1.0)
+    ckt.capacitor("C1", "p", "0", 1e-6)
+    ckt.capacitor("C2", "s", "0", 1e-6)
+    ckt.inductor("L1", "s", "0", 1e-3)
+    ckt.transformer("N1", "p", "0", "s", "0", 1.0)
+    ckt.transformer("N2", "p", "0", "s", "0", 1.0)
+    form = reciprocal_form(ckt)
+    assert form is None or not form.certifies_regular
+    with pytest.raises(TopologyError, match="singular at every frequency"):
+        find_resonances(ckt, 1.0, 1e5)
+    assert reciprocal_form(lc_ladder(5, 1e-3, 1e-6, "fixed-free")).certifies_regular
+    assert reciprocal_form(beam_circuit()).certifies_regular
