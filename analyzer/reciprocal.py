@@ -660,7 +660,7 @@ class ReciprocalForm:
         if k > 1 and float(np.min(np.diff(shifts))) <= INVIT_GAP_RTOL * scale:
             return None
         x0 = np.random.default_rng(20260101).standard_normal(n)
-        X = np.empty((k, n))
+        X = np.empty((n, k))  # one vector per column, row-major (for the sparse products)
         buf = np.empty_like(gb, order="F")
         row = 2 * bw
 
@@ -675,16 +675,18 @@ class ReciprocalForm:
             return x / np.linalg.norm(x)
 
         for i in range(k):
-            X[i] = solve(i, x0)
-        # residuals K̂x − σx, one mode per row, straight from the band storage
-        R = -shifts[:, None] * X
-        for off in range(-bw, bw + 1):  # K̂[j + off, j] = gb[2bw + off, j]
-            j = np.arange(max(0, -off), min(n, n - off))
-            R[:, j + off] += X[:, j] * gb[2 * bw + off, j][None, :]
-        redo = np.sqrt(np.einsum("ij,ij->i", R, R)) > INVIT_RESID_RTOL * scale
+            X[:, i] = solve(i, x0)
+        # residuals K̂x − σx straight from the band storage: K̂[j + off, j] = gb[2bw + off, j]
+        R = X * (-shifts[None, :])
+        for off in range(-bw, bw + 1):
+            a, b = max(0, -off), min(n, n - off)
+            R[a + off:b + off] += gb[2 * bw + off, a:b][:, None] * X[a:b]
+        redo = np.sqrt(np.einsum("ij,ij->j", R, R)) > INVIT_RESID_RTOL * scale
+        del R
         for i in np.flatnonzero(redo):
-            X[i] = solve(i, X[i].copy())
-        Q = np.multiply(X.T, d[:, None], order="C")  # (n, k) row-major, M-orthonormal
+            X[:, i] = solve(i, X[:, i].copy())
+        X *= d[:, None]
+        Q = X  # (n, k), M-orthonormal
         GQ = np.asarray(self.G @ Q)
         lam = np.einsum("ij,ij->j", GQ, GQ)
         return lam, Q
@@ -962,17 +964,27 @@ class ReciprocalForm:
             ab0, ab1 = self._ab
             kl = self._hbw
             buf = np.empty_like(ab0, order="F")
+            real = not np.any(b[:, 1])  # the usual drive: real phasors, one right-hand side
+            rhs = np.ascontiguousarray(b[:, 0]) if real else np.asfortranarray(b)
+            zr = np.empty((min(batch, F), self.n)) if real else None
+            qpos = self._q_pos
             for s in range(0, F, batch):
                 w = omega[s:s + batch]
                 for i, wi in enumerate(w):
                     np.multiply(ab1, wi, out=buf)
                     buf += ab0
-                    _, _, x, info = dgbsv(kl, kl, buf, b, overwrite_ab=1)
+                    _, _, x, info = dgbsv(kl, kl, buf, rhs, overwrite_ab=1)
                     if info != 0:
                         raise SingularCircuitError(
                             f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)")
-                    zq[i] = x[self._q_pos, 0] + 1j * x[self._q_pos, 1]
-                out[s:s + w.size] = 1j * (zq[:w.size] @ TpT)
+                    if real:
+                        zr[i] = x[qpos]
+                    else:
+                        zq[i] = x[qpos, 0] + 1j * x[qpos, 1]
+                if real:
+                    out[s:s + w.size] = 1j * np.asarray(zr[:w.size] @ TpT)
+                else:
+                    out[s:s + w.size] = 1j * (zq[:w.size] @ TpT)
             return out
         from scipy.sparse.linalg import splu
 
