@@ -1126,7 +1126,10 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
         lam, Q = form.eigenpairs(lo_hz, hi_hz)
     found, expected = form.last_certificate
     result.count, result.eigen_count = expected, found
-    result.zero_eigenvalues = form.count_below(1e-6 * f_lo)
+    try:  # the rigid-body (0 Hz) modes: an inertia count far below the band
+        result.zero_eigenvalues = form.count_below(1e-6 * f_lo)
+    except (AnalyzerError, RuntimeError, ValueError):
+        result.zero_eigenvalues = None
     if found != expected:
         notes.append(f"independent count ({result.count_method}) finds {expected} "
                      f"eigenvalue(s) with {f_lo:g} <= f <= {fmax_hz:g} Hz and Q > 0.707, the "
