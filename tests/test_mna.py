@@ -10,6 +10,7 @@ import scipy.linalg as la
 from analyzer.circuit import Circuit
 from analyzer.mna import MnaSystem
 from analyzer.sweep import sweep
+from analogs import lc_ladder
 
 RTOL = 1e-12
 
@@ -278,24 +279,6 @@ def test_reactive_controlled_source_circuit_hand_solved():
 
 
 # ---- uniform LC ladder -----------------------------------------------------------------------------------
-
-def lc_ladder(n: int, l: float, c: float, ends: str) -> Circuit:
-    """n shunt capacitors c (nodes v1..vn) joined by series inductors l.
-
-    ``ends``: "fixed-free" (an inductor from ground to v1, vn open), "fixed-fixed"
-    (inductors to ground at both ends), "free-free" (no inductor to ground).
-    """
-    ckt = Circuit(f"{ends} LC ladder")
-    if ends in ("fixed-free", "fixed-fixed"):
-        ckt.inductor("L0", "0", "v1", l)
-    for k in range(1, n + 1):
-        ckt.capacitor(f"C{k}", f"v{k}", "0", c)
-        if k < n:
-            ckt.inductor(f"L{k}", f"v{k}", f"v{k + 1}", l)
-    if ends == "fixed-fixed":
-        ckt.inductor(f"L{n}", f"v{n}", "0", l)
-    ckt.current_source("I1", "0", "v1", ac=1.0)
-    return ckt
 
 
 def ladder_closed_form(n: int, l: float, c: float, ends: str) -> np.ndarray:

@@ -19,6 +19,7 @@ from analyzer.errors import SingularCircuitError
 from analyzer.mna import MnaSystem
 from analyzer.reciprocal import ReciprocalForm, reciprocal_form
 from analyzer.sweep import sweep
+from analogs import beam_analog
 
 # DOMAIN §4 / §6: scalings and the uniform GOPHER MARINER midship section
 LAM, NU, TAU = 2e-9, 100.0, 26.25
@@ -36,37 +37,9 @@ def station_masses(n: int = N) -> np.ndarray:
 
 def beam_circuit(n: int = N, *, shear: bool = False, rotary: bool = False, sprung: bool = False,
                  style: str = "N", drive: int = 3) -> Circuit:
-    """The beam analog of DOMAIN §3. ``style``: ``N`` ideal transformers, ``EF``/``FE`` the
-    SPICE triple E + 0 V V + F (F written with −ratio, or with the nodes swapped)."""
-    c = Circuit(f"beam {n}")
-    alpha, beta = TAU ** 2 / (LAM * NU ** 2), 1 / (LAM * NU ** 2)
-    for k, mk in enumerate(station_masses(n)):
-        c.capacitor(f"CM{k}", f"v{k}", "0", LAM * mk)
-    ratio = DX / TAU
-    for k in range(n):
-        minus = f"v{k}"
-        if shear:
-            c.inductor(f"LS{k}", f"v{k}", f"w{k}", beta * DX / KAG)
-            minus = f"w{k}"
-        if style == "N":
-            c.transformer(f"NT{k}", f"v{k + 1}", minus, f"a{k}", "0", ratio)
-        else:
-            c.vcvs(f"ET{k}", f"v{k + 1}", f"m{k}", f"a{k}", "0", ratio)
-            c.voltage_source(f"VT{k}", f"m{k}", minus, 0.0)
-            if style == "EF":
-                c.cccs(f"FT{k}", f"a{k}", "0", f"VT{k}", -ratio)
-            else:
-                c.cccs(f"FT{k}", "0", f"a{k}", f"VT{k}", ratio)
-        if rotary:
-            c.capacitor(f"CJ{k}", f"a{k}", "0", LAM * RJ / TAU ** 2)
-    for k in range(1, n):
-        c.inductor(f"LB{k}", f"a{k - 1}", f"a{k}", alpha * DX / EI)
-    if sprung:
-        st, ms, ks = SPRUNG
-        c.inductor("LK", f"v{st}", "u", 1 / (LAM * NU ** 2 * ks))
-        c.capacitor("CS", "u", "0", LAM * ms)
-    c.current_source("I1", "0", f"v{drive}", ac=1.0)
-    return c
+    """The beam analog of DOMAIN §3 (tests/analogs.py), with this file's test values."""
+    return beam_analog(n, style=style, kag=KAG if shear else None, rotary_j=RJ if rotary else None,
+                       sprung=(*SPRUNG, None) if sprung else None, drive=drive)
 
 
 def mechanical_frequencies(n: int = N, *, shear=False, rotary=False, sprung=False) -> np.ndarray:
@@ -277,9 +250,9 @@ def test_spice_triples_equal_ideal_transformers(style, kw):
     np.testing.assert_allclose(rf.sweep(f, probes=["v0", "v7", "a3"]),
                                ref.sweep(f, probes=["v0", "v7", "a3"]), rtol=1e-10)
     minus = "w4" if kw.get("shear") else "v4"  # the 0 V source shorts m4 to the winding's − end
-    np.testing.assert_allclose(rf.sweep(f, probes=["m4"]), rf.sweep(f, probes=[minus]), rtol=1e-12)
+    np.testing.assert_allclose(rf.sweep(f, probes=["x4"]), rf.sweep(f, probes=[minus]), rtol=1e-12)
     mna = sweep(c, f)
-    np.testing.assert_allclose(rf.sweep(f, probes=["m4"])[:, 0], mna.voltage("m4"), rtol=1e-9)
+    np.testing.assert_allclose(rf.sweep(f, probes=["x4"])[:, 0], mna.voltage("x4"), rtol=1e-9)
 
 
 def test_wrong_polarity_triple_is_not_a_transformer():

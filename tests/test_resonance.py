@@ -13,6 +13,7 @@ from analyzer import resonance
 from analyzer.circuit import Circuit
 from analyzer.errors import AnalyzerError, TopologyError
 from analyzer.resonance import Resonance, ResonanceResult, find_resonances
+from analogs import beam_analog, lc_ladder
 
 REL = 1e-9
 
@@ -97,19 +98,6 @@ def test_lossless_tank_is_undamped_and_real():
 
 
 # ---- LC ladders with closed-form resonances ------------------------------------------------------
-
-def lc_ladder(n: int, l: float, c: float, ends: str, drive: int = 1) -> Circuit:
-    ckt = Circuit(f"{ends} LC ladder")
-    if ends in ("fixed-free", "fixed-fixed"):
-        ckt.inductor("L0", "0", "v1", l)
-    for k in range(1, n + 1):
-        ckt.capacitor(f"C{k}", f"v{k}", "0", c)
-        if k < n:
-            ckt.inductor(f"L{k}", f"v{k}", f"v{k + 1}", l)
-    if ends == "fixed-fixed":
-        ckt.inductor(f"L{n}", f"v{n}", "0", l)
-    ckt.current_source("I1", "0", f"v{drive}", ac=1.0)
-    return ckt
 
 
 def ladder_omegas(n: int, l: float, c: float, ends: str) -> np.ndarray:
@@ -230,27 +218,9 @@ FLEX = np.full(N_SEC - 1, DX / EI)  # (Δx/EI)_n at interior stations 1..19
 
 def beam_circuit(*, drive: int = 10, transformer: str = "N", f_sign: float = -1.0,
                  sprung: tuple[float, float, float | None] | None = None) -> Circuit:
-    """The bending-only beam analog; ``sprung = (m, K, c)`` at station 10."""
-    ckt = Circuit("20-section beam analog")
-    for n, m in enumerate(MASSES):
-        ckt.capacitor(f"Cm{n}", f"v{n}", "0", LAM * m)
-    for k in range(N_SEC):
-        if transformer == "N":
-            ckt.transformer(f"Nt{k}", f"v{k + 1}", f"v{k}", f"a{k}", "0", DX / TAU)
-        else:  # SPICE-style E/F pair; f_sign = +1 is the wrong (active) polarity
-            ckt.vcvs(f"Et{k}", f"v{k + 1}", f"x{k}", f"a{k}", "0", DX / TAU)
-            ckt.voltage_source(f"Vt{k}", f"x{k}", f"v{k}", 0.0)
-            ckt.cccs(f"Ft{k}", f"a{k}", "0", f"Vt{k}", f_sign * DX / TAU)
-    for n in range(1, N_SEC):
-        ckt.inductor(f"Lb{n}", f"a{n - 1}", f"a{n}", ALPHA * FLEX[n - 1])
-    if sprung is not None:
-        ms, ks, cs = sprung
-        ckt.inductor("Lk", "v10", "u", 1 / (LAM * NU**2 * ks))
-        if cs is not None:
-            ckt.resistor("Rd", "v10", "u", 1 / (LAM * NU * cs))
-        ckt.capacitor("Cs", "u", "0", LAM * ms)
-    ckt.current_source("Idrive", "0", f"v{drive}", ac=1.0)
-    return ckt
+    """The bending-only beam analog (tests/analogs.py); ``sprung = (m, K, c)`` at station 10."""
+    return beam_analog(style=transformer, f_sign=f_sign,
+                       sprung=(10, *sprung) if sprung is not None else None, drive=drive)
 
 
 def beam_km() -> tuple[np.ndarray, np.ndarray]:

@@ -8,6 +8,7 @@ from analyzer.circuit import Circuit, Resistor
 from analyzer.errors import Location, NetlistError, TopologyError
 from analyzer.mna import MnaSystem
 from analyzer.topology import check, dulmage_mendelsohn
+from analogs import beam_analog
 
 # ---- the 20-section beam analog (DOMAIN.md §3), built with the API ------------------------------
 
@@ -17,21 +18,7 @@ ALPHA = TAU**2 / (LAM * NU**2)
 
 
 def beam(*, transformer: str = "N", drive: int = 0) -> Circuit:
-    c = Circuit("20-section beam analog")
-    for n in range(N_SEC + 1):
-        m = MU * DX * (0.5 if n in (0, N_SEC) else 1.0)
-        c.capacitor(f"Cm{n}", f"v{n}", "0", LAM * m)
-    for k in range(N_SEC):
-        if transformer == "N":
-            c.transformer(f"Nt{k}", f"v{k + 1}", f"v{k}", f"a{k}", "0", DX / TAU)
-        else:
-            c.vcvs(f"Et{k}", f"v{k + 1}", f"x{k}", f"a{k}", "0", DX / TAU)
-            c.voltage_source(f"Vt{k}", f"x{k}", f"v{k}", 0.0)
-            c.cccs(f"Ft{k}", f"a{k}", "0", f"Vt{k}", -DX / TAU)
-    for n in range(1, N_SEC):
-        c.inductor(f"Lb{n}", f"a{n - 1}", f"a{n}", ALPHA * DX / EI)
-    c.current_source("Idrive", "0", f"v{drive}", ac=1.0)
-    return c
+    return beam_analog(style=transformer, drive=drive)
 
 
 def error_of(c: Circuit) -> TopologyError:
