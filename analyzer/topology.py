@@ -125,27 +125,29 @@ def _edges(circuit: Circuit, *, current_defined: bool = True
 
 
 def _all_grounded(circuit: Circuit, current_defined: bool) -> bool:
-    """Fast test (scipy.sparse.csgraph): every node in ground's connected component.
+    """Fast test: every node is in ground's connected component.
 
-    The common case; only when it fails is the networkx graph built to name the
-    floating parts (``_check_ground`` / ``_check_current_cutsets``).
+    A union-find over the edges: linear, and it needs no import (scipy's csgraph
+    costs a fifth of a second of start-up). Only when it fails is the networkx graph
+    built to name the floating parts (``_check_ground`` / ``_check_current_cutsets``).
     """
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import connected_components
+    parent: dict[str, str] = {}
 
-    nodes = circuit.nodes
-    index = {n: i + 1 for i, n in enumerate(nodes)}
-    index["0"] = 0
-    a, b = [], []
+    def root(n: str) -> str:
+        parent.setdefault(n, n)
+        while parent[n] != n:
+            parent[n] = parent[parent[n]]  # path halving
+            n = parent[n]
+        return n
+
     for n1, n2, _, _ in _edges(circuit, current_defined=current_defined):
-        a.append(index[n1])
-        b.append(index[n2])
-    if not a or 0 not in a and 0 not in b:
+        r1, r2 = root(n1), root(n2)
+        if r1 != r2:
+            parent[r1] = r2
+    if "0" not in parent:
         return False
-    n = len(nodes) + 1
-    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)).tocsr()
-    _, label = connected_components(g, directed=False)
-    return bool(np.all(label == label[0]))
+    ground = root("0")
+    return all(root(n) == ground for n in circuit.nodes)
 
 
 def _graph(circuit: Circuit, *, current_defined: bool = True):
