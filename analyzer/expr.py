@@ -202,6 +202,8 @@ _BINARY: dict[str, tuple[int, int]] = {
     "^": (40, 39),
 }
 _UNARY_BP = 30  # between * and **: -2**2 == -(2**2)
+#: deepest nesting of parentheses, signs, powers and calls an expression may have
+MAX_DEPTH = 100
 
 
 class _Parser:
@@ -210,6 +212,7 @@ class _Parser:
         self.params = params
         self.tokens = _tokenize(text)
         self.i = 0
+        self.depth = 0
 
     def error(self, tok: _Token, what: str) -> NetlistError:
         return NetlistError(f"syntax error at column {tok.col} in {self.text!r}: {what}")
@@ -238,17 +241,25 @@ class _Parser:
         return value
 
     def expr(self, min_bp: int) -> float:
-        left = self.prefix()
-        while True:
-            tok = self.peek()
-            if tok.kind != "op" or tok.text not in _BINARY:
-                return left
-            lbp, rbp = _BINARY[tok.text]
-            if lbp < min_bp:
-                return left
-            self.next()
-            right = self.expr(rbp)
-            left = self.binary(tok, left, right)
+        # each nested operand recurses; bound it so that a deep expression is an
+        # error message, not a RecursionError
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise self.error(self.peek(), f"expression nested more than {MAX_DEPTH} levels deep")
+        try:
+            left = self.prefix()
+            while True:
+                tok = self.peek()
+                if tok.kind != "op" or tok.text not in _BINARY:
+                    return left
+                lbp, rbp = _BINARY[tok.text]
+                if lbp < min_bp:
+                    return left
+                self.next()
+                right = self.expr(rbp)
+                left = self.binary(tok, left, right)
+        finally:
+            self.depth -= 1
 
     def binary(self, tok: _Token, a: float, b: float) -> float:
         op = tok.text

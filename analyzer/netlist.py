@@ -73,6 +73,11 @@ from .expr import RESERVED_NAMES, evaluate, parse_number
 
 __all__ = ["parse", "parse_file", "parse_value", "write"]
 
+#: deepest nesting of ``.include`` files, of ``.subckt`` definitions and of
+#: subcircuit instances (``X`` inside ``X``): far beyond any real deck, and an
+#: error message rather than Python's recursion limit
+MAX_NESTING = 50
+
 def parse_value(token: str) -> float:
     """Value of a SPICE number such as ``0.183uF``, ``10Meg``, ``-2.5e3``, ``1mil``.
 
@@ -251,6 +256,8 @@ class _Reader:
         base = os.path.dirname(filename) if filename else ""
         shown = os.path.normpath(os.path.join(base, os.path.expanduser(arg)))
         key = os.path.realpath(shown)
+        if len(stack) > MAX_NESTING:
+            raise NetlistError(f".include: files nested more than {MAX_NESTING} deep", line.loc)
         if key in stack:
             chain = " -> ".join([*(os.path.basename(s) for s in stack), os.path.basename(key)])
             raise NetlistError(f".include cycle: {chain}", line.loc)
@@ -295,13 +302,16 @@ class _Subckt:
 
 
 def _collect(lines: list[_Line], i: int, parent: _Block | None,
-             opener: _Subckt | None) -> tuple[_Block, int]:
+             opener: _Subckt | None, depth: int = 0) -> tuple[_Block, int]:
     block = _Block([], {}, parent)
     while i < len(lines):
         line = lines[i]
         if line.head == ".subckt":
             sub = _subckt_header(line)
-            sub.body, i = _collect(lines, i + 1, block, sub)
+            if depth >= MAX_NESTING:
+                raise NetlistError(
+                    f".subckt {sub.name}: definitions nested more than {MAX_NESTING} deep", line.loc)
+            sub.body, i = _collect(lines, i + 1, block, sub, depth + 1)
             key = sub.name.lower()
             if key in block.defs:
                 raise NetlistError(
@@ -707,6 +717,9 @@ class _Builder:
         if sub in ctx.stack:
             chain = " -> ".join([s.name for s in ctx.stack] + [sub.name])
             raise NetlistError(f"{name}: recursive subckt {sub.name!r} ({chain})", line.loc)
+        if len(ctx.stack) >= MAX_NESTING:
+            raise NetlistError(
+                f"{name}: subckt instances nested more than {MAX_NESTING} deep", line.loc)
         nodes = [ctx.node(t, line, name) for t in pos[:-1]]
         if len(nodes) != len(sub.ports):
             raise NetlistError(

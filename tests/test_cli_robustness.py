@@ -1,0 +1,81 @@
+"""Bad input never gives a traceback: one line ``FILE:LINE: what is wrong`` on stderr,
+exit status 2, no output file. Each case here is an input that once escaped as an
+uncaught exception (or a wrong answer) from the CLI."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from analyzer.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def fails(capsys, argv: list[str]) -> str:
+    """Run the CLI in-process; assert exit 2 with a one-line message; return it."""
+    assert main([str(a) for a in argv]) == 2
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def deck(tmp_path: Path, text: str, name: str = "deck.cir") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+# ---- nesting beyond Python's recursion limit -------------------------------------------
+
+def test_deep_expression_is_a_message(tmp_path, capsys):
+    p = deck(tmp_path, "t\nI1 0 a AC 1\nR1 a 0 {" + "-" * 3000 + "1}\n")
+    msg = fails(capsys, ["sweep", p, "--start", "1", "--stop", "2"])
+    assert msg.startswith(f"{p}:3: R1: resistance:") and "nested more than" in msg
+
+
+def test_deep_parentheses_still_evaluate():
+    from analyzer.expr import MAX_DEPTH, evaluate
+
+    assert evaluate("(" * (MAX_DEPTH - 1) + "2" + ")" * (MAX_DEPTH - 1), {}) == 2.0
+    assert evaluate("1" + "+1" * 5000, {}) == 5001.0  # long, but not deep
+
+
+def test_deep_subckt_definitions(tmp_path, capsys):
+    n = 300
+    lines = ["t"] + [f".subckt s{i} a b" for i in range(n)] + ["R1 a b 1"] + [".ends"] * n
+    p = deck(tmp_path, "\n".join(lines + ["I1 0 a AC 1", "R0 a 0 1"]) + "\n")
+    assert "definitions nested more than" in fails(capsys, ["sweep", p, "--start", "1", "--stop", "2"])
+
+
+def test_deep_subckt_instances(tmp_path, capsys):
+    n = 1000
+    lines = ["t"]
+    for i in range(n):
+        lines += [f".subckt s{i} a b", f"X1 a b s{i + 1}" if i < n - 1 else "R1 a b 1", ".ends"]
+    p = deck(tmp_path, "\n".join(lines + ["I1 0 a AC 1", "R0 a 0 1", "X0 a 0 s0"]) + "\n")
+    assert "instances nested more than" in fails(capsys, ["resonances", p, "--start", "1", "--stop", "2"])
+
+
+def test_deep_subckt_instances_within_the_limit(tmp_path):
+    from analyzer.netlist import MAX_NESTING, parse
+
+    n = MAX_NESTING
+    lines = ["t"]
+    for i in range(n):
+        lines += [f".subckt s{i} a b",
+                  f"X1 a b s{i + 1}" if i < n - 1 else "R1 a b {" + "(" * 90 + "1" + ")" * 90 + "}",
+                  ".ends"]
+    c = parse("\n".join(lines + ["X0 a 0 s0"]) + "\n")
+    assert len(c) == 1
+
+
+def test_deep_includes(tmp_path, capsys):
+    n = 1200
+    for i in range(1, n):
+        (tmp_path / f"inc{i}.cir").write_text(f".include inc{i + 1}.cir\n")
+    (tmp_path / f"inc{n}.cir").write_text("R2 a 0 1\n")
+    p = deck(tmp_path, "t\n.include inc1.cir\nI1 0 a AC 1\n")
+    assert "nested more than" in fails(capsys, ["export-spice", p, "-o", tmp_path / "x.cir"])
+    assert not (tmp_path / "x.cir").exists()
