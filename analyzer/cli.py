@@ -243,7 +243,8 @@ def cmd_resonances(args) -> None:
     head = f"{'#':>3}  {'frequency (Hz)':>18}" + (f"  {'Q':>12}" if lossy else "") + "  excited"
     lines.append(head)
     for i, r in enumerate(result.resonances, 1):
-        q = f"  {r.q:12.6g}" if lossy else ""
+        # an undamped mode of a lossy circuit (a part no resistor reaches) has q None
+        q = (f"  {r.q:12.6g}" if r.q is not None else f"  {'inf':>12}") if lossy else ""
         lines.append(f"{i:>3}  {r.frequency_hz:18.10g}{q}  {'yes' if r.excited else 'no (source at a node)'}")
     if args.voltages:
         for i, r in enumerate(result.resonances, 1):

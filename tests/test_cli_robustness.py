@@ -79,3 +79,16 @@ def test_deep_includes(tmp_path, capsys):
     p = deck(tmp_path, "t\n.include inc1.cir\nI1 0 a AC 1\n")
     assert "nested more than" in fails(capsys, ["export-spice", p, "-o", tmp_path / "x.cir"])
     assert not (tmp_path / "x.cir").exists()
+
+
+# ---- resonances -----------------------------------------------------------------------------
+
+def test_table_of_a_lossy_circuit_with_an_undamped_mode(tmp_path, capsys):
+    # a damped tank driven at a, a separate lossless tank at b: Q is None for the second
+    p = deck(tmp_path, "mixed\nI1 0 a AC 1\nR1 a 0 100\nL1 a 0 1m\nC1 a 0 1u\n"
+                       "L2 b 0 1m\nC2 b 0 2u\n.ac dec 10 100 100k\n")
+    assert main(["resonances", str(p)]) == 0
+    rows = capsys.readouterr().out.splitlines()[2:]
+    assert len(rows) == 2
+    assert rows[0].split()[1:3] == ["3558.812717", "inf"]  # 1/(2π√(1m·2u))
+    assert rows[1].split()[2] == "3.16228"  # Q = R√(C/L)
