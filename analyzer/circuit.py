@@ -354,6 +354,51 @@ ELEMENT_TYPES: dict[str, type[Element]] = {
 }
 
 
+#: most frequency points one sweep may have (the output alone is points × probes × 16 bytes)
+MAX_POINTS = 1_000_000
+#: highest frequency a sweep or band may reach, Hz: far above any circuit, and low
+#: enough that ω, ω² and ω·C stay finite doubles for any sensible element value
+MAX_FREQUENCY_HZ = 1e100
+# ngspice accepts a point past fstop while it is within this relative tolerance (CKTreltol).
+SPICE_RELTOL = 1e-3
+
+
+def ac_point_count(spacing: str, points: int, fstart: float, fstop: float) -> int:
+    """Number of frequencies of ``.ac spacing points fstart fstop`` (SPICE's stepping).
+
+    Raises :class:`NetlistError` (no location) for a spacing other than lin/dec/oct,
+    fewer than one point, fstart > fstop, a negative (lin) or non-positive (dec/oct)
+    fstart, a frequency above :data:`MAX_FREQUENCY_HZ` and more than
+    :data:`MAX_POINTS` points.
+    """
+    spacing = spacing.lower()
+    if spacing not in ("lin", "dec", "oct"):
+        raise NetlistError(f"unknown sweep spacing {spacing!r} (use lin, dec or oct)")
+    if points != int(points) or points < 1:
+        raise NetlistError(f"number of points must be an integer >= 1, got {points!r}")
+    if not (math.isfinite(fstart) and math.isfinite(fstop)) or fstop < fstart:
+        raise NetlistError(f"need fstart <= fstop, got {fstart:g} and {fstop:g} Hz")
+    if fstop > MAX_FREQUENCY_HZ:
+        raise NetlistError(f"frequency {fstop:g} Hz is above the supported {MAX_FREQUENCY_HZ:g} Hz")
+    if spacing == "lin":
+        if fstart < 0:
+            raise NetlistError(f"start frequency must be >= 0, got {fstart:g} Hz")
+        count = int(points)
+    else:
+        if fstart <= 0:
+            raise NetlistError(f"{spacing} sweep needs a positive start frequency, got {fstart:g} Hz")
+        base = 10.0 if spacing == "dec" else 2.0
+        delta = base ** (1.0 / points)
+        limit = fstop + delta * fstop * SPICE_RELTOL
+        # logarithms of each end: the ratio itself may overflow (1e-300 .. 1e300)
+        decades = (math.log(limit) - math.log(fstart)) / math.log(base)
+        count = int(math.floor(min(decades * points, 2.0 * MAX_POINTS))) + 1
+    if count > MAX_POINTS:
+        raise NetlistError(f"{count if count <= 2 * MAX_POINTS else 'over ' + str(2 * MAX_POINTS)} "
+                           f"frequency points: at most {MAX_POINTS} are supported")
+    return count
+
+
 @dataclass(frozen=True)
 class AcSpec:
     """An ``.ac`` analysis: ``spacing`` is ``lin``, ``dec`` or ``oct``."""

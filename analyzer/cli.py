@@ -140,7 +140,12 @@ def _frequency_axis(args, circuit):
     stop = args.stop if args.stop is not None else (ac.fstop if ac else None)
     if start is None or stop is None:
         raise CliError(f"{args.netlist}: no .ac line; give --start and --stop")
-    return frequency_points(spacing, points, start, stop)
+    try:
+        return frequency_points(spacing, points, start, stop)
+    except AnalyzerError as exc:
+        if exc.location is not None:
+            raise
+        raise CliError(f"sweep {spacing} {points} {start:g} .. {stop:g} Hz: {exc.message}") from None
 
 
 def _probes(args, circuit) -> list[str]:

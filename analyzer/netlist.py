@@ -66,7 +66,7 @@ from typing import Iterator, Mapping
 
 from .circuit import (
     AcSpec, CCCS, CCVS, Capacitor, Circuit, Coupling, CurrentSource, Element,
-    IdealTransformer, Inductor, Resistor, VCCS, VCVS, VoltageSource, canonical_node,
+    IdealTransformer, Inductor, Resistor, VCCS, VCVS, VoltageSource, ac_point_count, canonical_node,
 )
 from .errors import Location, NetlistError
 from .expr import RESERVED_NAMES, evaluate, parse_number
@@ -566,6 +566,10 @@ class _Builder:
             raise NetlistError(f".ac {spacing}: fstart must be > 0 Hz, got {f1!r}", line.loc)
         if f2 < f1:
             raise NetlistError(f".ac: fstop ({f2!r}) must be >= fstart ({f1!r})", line.loc)
+        try:  # too many points, or too high a frequency
+            ac_point_count(spacing, int(n), f1, f2)
+        except NetlistError as exc:
+            raise NetlistError(f".ac: {exc.message}", line.loc) from None
         if self.circuit.ac is not None:
             raise NetlistError(f"only one .ac analysis is supported (first at {self.ac_loc})", line.loc)
         self.ac_loc = line.loc

@@ -73,7 +73,7 @@ from collections.abc import Mapping
 import numpy as np
 import scipy.sparse as sp
 
-from .circuit import Circuit
+from .circuit import MAX_FREQUENCY_HZ, Circuit
 from .errors import AnalyzerError
 from .mna import MnaSystem
 
@@ -1288,6 +1288,9 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     fmin_hz, fmax_hz = float(fmin_hz), float(fmax_hz)
     if not (math.isfinite(fmin_hz) and math.isfinite(fmax_hz)) or fmin_hz < 0 or fmax_hz <= fmin_hz:
         raise AnalyzerError(f"resonance band needs 0 <= fmin < fmax, got {fmin_hz:g} .. {fmax_hz:g} Hz")
+    if fmax_hz > MAX_FREQUENCY_HZ:
+        raise AnalyzerError(f"resonance band: {fmax_hz:g} Hz is above the supported "
+                            f"{MAX_FREQUENCY_HZ:g} Hz")
     if method not in ("auto", "general", "reciprocal"):
         raise ValueError(f"method must be 'auto', 'general' or 'reciprocal', got {method!r}")
     system = circuit if isinstance(circuit, MnaSystem) else None

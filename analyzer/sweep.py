@@ -1,18 +1,14 @@
 """Frequency sweeps: SPICE's ``.ac`` frequency points and swept node voltages."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .circuit import Circuit, canonical_node
-from .errors import NetlistError
+from .circuit import SPICE_RELTOL, Circuit, ac_point_count, canonical_node
 from .mna import MnaSystem
 
 SPACINGS = ("lin", "dec", "oct")
-# ngspice accepts a point past fstop while it is within this relative tolerance (CKTreltol).
-_SPICE_RELTOL = 1e-3
 
 
 def frequency_points(spacing: str, points: int, fstart: float, fstop: float) -> np.ndarray:
@@ -20,25 +16,16 @@ def frequency_points(spacing: str, points: int, fstart: float, fstop: float) -> 
 
     ``lin``: ``points`` values from ``fstart`` to ``fstop`` inclusive. ``dec``/``oct``:
     ``points`` per decade/octave starting at ``fstart``, ratio ``base**(1/points)``,
-    up to ``fstop`` (plus ngspice's relative tolerance).
+    up to ``fstop`` (plus ngspice's relative tolerance). Bad arguments (see
+    :func:`analyzer.circuit.ac_point_count`) raise :class:`NetlistError`.
     """
+    count = ac_point_count(spacing, points, fstart, fstop)
     spacing = spacing.lower()
-    if spacing not in SPACINGS:
-        raise NetlistError(f"unknown sweep spacing {spacing!r} (use lin, dec or oct)")
-    if points < 1:
-        raise NetlistError(f"number of points must be at least 1, got {points}")
-    if not (math.isfinite(fstart) and math.isfinite(fstop)) or fstop < fstart:
-        raise NetlistError(f"need fstart <= fstop, got {fstart:g} and {fstop:g}")
     if spacing == "lin":
-        if fstart < 0:
-            raise NetlistError(f"start frequency must be >= 0, got {fstart:g}")
-        return np.linspace(fstart, fstop, points) if points > 1 else np.array([float(fstart)])
-    if fstart <= 0:
-        raise NetlistError(f"{spacing} sweep needs a positive start frequency, got {fstart:g}")
+        return np.linspace(fstart, fstop, count) if count > 1 else np.array([float(fstart)])
     base = 10.0 if spacing == "dec" else 2.0
     delta = base ** (1.0 / points)
-    limit = fstop + delta * fstop * _SPICE_RELTOL
-    count = int(math.floor(math.log(limit / fstart, base) * points)) + 1
+    limit = fstop + delta * fstop * SPICE_RELTOL
     f = fstart * base ** (np.arange(count + 1) / points)
     return f[f <= limit]
 

@@ -92,3 +92,43 @@ def test_table_of_a_lossy_circuit_with_an_undamped_mode(tmp_path, capsys):
     assert len(rows) == 2
     assert rows[0].split()[1:3] == ["3558.812717", "inf"]  # 1/(2π√(1m·2u))
     assert rows[1].split()[2] == "3.16228"  # Q = R√(C/L)
+
+
+# ---- frequency axes ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("ac, fragment", [
+    ("dec 10 1 1.7e308", "above the supported"),       # log of the end overflowed
+    ("dec 10000 1e-300 1e90", "frequency points: at most"),  # ratio 1e390 overflowed
+    ("lin 3 0 1.7e308", "above the supported"),        # 2π·f overflowed
+    ("lin 1e30 1 10", "frequency points: at most"),    # numpy "maximum allowed size"
+    ("dec 1000000000 1 10", "frequency points: at most"),
+])
+def test_bad_ac_line_is_located(tmp_path, capsys, ac, fragment):
+    p = deck(tmp_path, f"t\nI1 0 a AC 1\nR1 a 0 1\n.ac {ac}\n")
+    msg = fails(capsys, ["sweep", p, "-o", tmp_path / "out.csv"])
+    assert msg.startswith(f"{p}:4: .ac: ") and fragment in msg
+    assert not (tmp_path / "out.csv").exists()
+
+
+@pytest.mark.parametrize("opts, fragment", [
+    (["--points", "100000000"], "frequency points: at most"),
+    (["--start", "1e200", "--stop", "1e201"], "above the supported"),
+    (["--start", "10", "--stop", "1"], "fstart <= fstop"),
+    (["--start", "0", "--spacing", "oct"], "positive start frequency"),
+])
+def test_bad_sweep_options(tmp_path, capsys, opts, fragment):
+    msg = fails(capsys, ["sweep", ROOT / "netlists" / "rlc_series.cir", *opts])
+    assert msg.startswith("sweep ") and fragment in msg
+
+
+def test_resonance_band_above_the_limit(capsys):
+    msg = fails(capsys, ["resonances", ROOT / "netlists" / "rlc_series.cir", "--start", "1",
+                         "--stop", "1e300"])
+    assert "above the supported" in msg
+
+
+def test_wide_dec_sweep_counts_like_spice():
+    from analyzer.sweep import frequency_points
+
+    f = frequency_points("dec", 2, 1e-300, 1e90)  # the ratio overflows a double
+    assert f.size == 2 * 390 + 1 and f[-1] == pytest.approx(1e90, rel=1e-12)
