@@ -462,8 +462,8 @@ def cmd_report(args) -> None:
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's own exit status is already 2
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+        # one line, like every other error (the usage is one --help away)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _positive_int(text: str) -> int:

@@ -132,3 +132,20 @@ def test_wide_dec_sweep_counts_like_spice():
 
     f = frequency_points("dec", 2, 1e-300, 1e90)  # the ratio overflows a double
     assert f.size == 2 * 390 + 1 and f[-1] == pytest.approx(1e90, rel=1e-12)
+
+
+# ---- the command line itself ------------------------------------------------------------
+
+@pytest.mark.parametrize("argv", [
+    ["sweep", "x.cir", "--points", "0"],
+    ["sweep", "x.cir", "--start", "nan"],
+    ["resonances"],
+    ["bogus"],
+    [],
+])
+def test_usage_errors_are_one_line(capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "error:" in err and "--help" in err
