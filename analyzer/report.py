@@ -232,7 +232,7 @@ def _component_table(k: int, model, compiled, published) -> str:
                   head, rows, note)
 
 
-def _modes_table(k: int, methods: _Methods, published, n_modes: int) -> str:
+def _modes_table(k: int, methods: _Methods, published, n_modes: int, sections: int) -> str:
     an = methods.modes.get("analog", [])
     lu = methods.modes.get("lumped", [])
     ex = methods.modes.get("exact")
@@ -244,8 +244,9 @@ def _modes_table(k: int, methods: _Methods, published, n_modes: int) -> str:
         against = published.compare_with.get(label, "analog")
         head += [f"{label} (cpm)", f"{against} − {label} (%)"]
     rows = []
-    count = max(len(an), len(lu), len(ex or []))
-    count = min(count, n_modes)
+    # the lumped model (and its analog) has N - 1 + S elastic modes; continuous theory has
+    # infinitely many: a row per lumped/analog mode
+    count = min(max(len(an), len(lu)), n_modes)
 
     def cpm(lst, i):
         return lst[i].cpm if lst is not None and i < len(lst) else None
@@ -263,8 +264,8 @@ def _modes_table(k: int, methods: _Methods, published, n_modes: int) -> str:
             row += [_sig(p, 6) if p is not None else "", _pct(ours, p)]
         rows.append(row)
     notes = list(methods.notes.values())
-    notes.append("analog: the compiled circuit's resonances (f_mech = f_elec/ν); lumped: the same 20-section "
-                 "model solved as K − ω²M; exact: continuous theory. Published values are readings of the "
+    notes.append("analog: the compiled circuit's resonances (f_mech = f_elec/ν); lumped: the same "
+                 f"{sections}-section model solved as K − ω²M; exact: continuous theory. Published values are readings of the "
                  "1950s analyzer, with its component errors: shown side by side, not fitted.")
     return _table(f"modes-{k}", "Natural frequencies by method", head, rows, " ".join(notes))
 
@@ -389,7 +390,7 @@ def _model_section(k: int, path: Path, model, out: Path, n_modes: int, say: Prog
     parts.append("<h3>Analog circuit</h3>")
     parts.append(_component_table(k, model, compiled, published))
     parts.append("<h3>Natural frequencies</h3>")
-    parts.append(_modes_table(k, methods, published, n_modes))
+    parts.append(_modes_table(k, methods, published, n_modes, model.beam.sections))
 
     stations = sorted({s.station for s in model.sprung_masses}) or [0]
     figures = []

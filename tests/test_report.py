@@ -281,3 +281,18 @@ def test_failure_midway_leaves_nothing(tmp_path, monkeypatch, capsys):
     assert "figure failed" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == before  # previous report untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no temporary folder left
+
+
+def test_few_sections_rows_per_lumped_mode(tmp_path):
+    """N = 3 with a sprung mass: 3 lumped modes, while exact theory has more (was an IndexError)."""
+    model = tmp_path / "short.toml"
+    model.write_text('[beam]\nsections = 3\nlength = 300.0\nEI = 1.5e10\nmu = 3.49\n'
+                     '[[sprung_mass]]\nstation = 1\nmass = 20.0\nf0_cpm = 300\n')
+    out = tmp_path / "rep"
+    assert main(["report", str(model), "-o", str(out), "--modes", "8"]) == 0
+    parser = _Tables()
+    parser.feed((out / "index.html").read_text(encoding="utf-8"))
+    table = parser.tables["modes-1"]
+    assert len(table) - 1 == 3
+    assert all(v is not None for v in column(table, "exact (cpm)"))
+    assert "same 3-section model" in (out / "index.html").read_text(encoding="utf-8")
