@@ -122,3 +122,25 @@ def test_missing_file():
     with pytest.raises(ModelError) as e:
         load_model("/nonexistent/model.toml")
     assert e.value.location.file == "/nonexistent/model.toml"
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [  # each value is finite on its own, but a derived quantity over/underflows
+        (UNIFORM + "[scaling]\nlambda = 2e-9\nnu = 1e300\n", "scaling.nu"),  # was an OverflowError traceback
+        (UNIFORM + "[scaling]\nlambda = 1e-320\nnu = 100\n", "scaling.lambda"),
+        (UNIFORM + "[[sprung_mass]]\nstation = 2\nmass = 45.81\nf0_cpm = 1e-300\n", "sprung_mass[0].f0_cpm"),
+        (UNIFORM + "[[sprung_mass]]\nstation = 2\nmass = 1e308\nf0_cpm = 370\n", "sprung_mass[0].f0_cpm"),
+        (UNIFORM + "[[sprung_mass]]\nstation = 2\nmass = 1e-320\nK = 1\n", "sprung_mass[0].mass"),
+        (UNIFORM + "[[sprung_mass]]\nstation = 2\nmass = 1\nK = 1e-320\n", "sprung_mass[0].K"),
+    ],
+)
+def test_overflowing_derived_values_name_the_key(text, key):
+    msg = _err(text)
+    assert msg.startswith(key), msg
+    assert "np.float64" not in msg
+
+
+def test_bad_array_value_is_printed_plainly():
+    msg = _err('[beam]\nmasses = [1.0, 0.0, 1.0]\nbending_flexibility = [1e-9]\ndx = 1.0\n')
+    assert msg == "beam.masses: values must be positive, got 0.0 at index 1"

@@ -91,12 +91,53 @@ class CompiledCircuit:
         return np.asarray(elec_hz) / self.scaling.nu
 
 
+def check_analog_values(model: Model) -> None:
+    """Raise :class:`ModelError` if an element value of the analog is not a positive finite number.
+
+    Each value is finite and positive on its own, but λ·m, α·(Δx/EI), 1/(λν²K), ...
+    can still overflow or underflow for extreme inputs. The message starts with the
+    model-file key at fault (``beam.masses``, ``sprung_mass[0].K``, ...).
+    """
+    beam, sc = model.beam, model.scaling
+    lam, nu, tau = sc.lam, sc.nu, sc.tau
+    with np.errstate(over="ignore", under="ignore", divide="ignore"):
+        checks = [
+            ("beam.masses", "station mass capacitor lambda*m", lam * np.asarray(beam.masses)),
+            ("beam.bending_flexibility", "bending inductor alpha*(dx/EI)",
+             sc.alpha * np.asarray(beam.bending_flexibility)),
+        ]
+        if beam.shear_flexibility is not None:
+            checks.append(("beam.shear_flexibility", "shear inductor beta*(dx/KAG)",
+                           sc.beta * np.asarray(beam.shear_flexibility)))
+        if beam.rotary_inertia is not None:
+            J = np.asarray(beam.rotary_inertia)
+            checks.append(("beam.rotary_inertia", "rotary-inertia capacitor lambda*J/tau^2",
+                           (lam * J / (np.float64(tau) * tau))[J > 0]))
+        ratio = np.float64(beam.dx) / tau
+        checks.append(("scaling.tau", "transformer ratio dx/tau", np.array([ratio])))
+        for i, s in enumerate(model.sprung_masses):
+            p = f"sprung_mass[{i}]."
+            checks.append((p + "mass", "sprung-mass capacitor lambda*m", np.array([lam * s.mass])))
+            checks.append((p + "K", "spring inductor 1/(lambda*nu^2*K)",
+                           np.array([1.0 / (np.float64(lam) * nu * nu * s.K)])))
+            if s.damping is not None:
+                checks.append((p + "damping", "damper resistor 1/(lambda*nu*c)",
+                               np.array([1.0 / (np.float64(lam) * nu * s.damping)])))
+    for key, what, values in checks:
+        bad = ~(np.isfinite(values) & (values > 0))
+        if bad.any():
+            v = float(values[np.flatnonzero(bad)[0]])
+            raise ModelError(f"{key}: the analog's {what} is {v!r}, not a positive finite number; "
+                             "the value (or the scaling lambda, nu, tau) is out of range")
+
+
 def compile_model(model: Model, drive_station: int = 0, title: str | None = None,
                   ac: AcSpec | None = None) -> CompiledCircuit:
     """Build the analog circuit of ``model`` (see the module docstring for the layout).
 
     ``ac`` becomes the circuit's ``.ac`` analysis (electrical Hz), if given.
     """
+    check_analog_values(model)
     beam = model.beam
     sc = model.scaling
     n = beam.sections

@@ -67,7 +67,7 @@ def _array(name: str, values: object, length: int | None, *, allow_zero: bool = 
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         what = "non-negative" if allow_zero else "positive"
-        raise ModelError(f"{name}: values must be {what}, got {arr[i]!r} at index {i}")
+        raise ModelError(f"{name}: values must be {what}, got {float(arr[i])!r} at index {i}")
     arr.setflags(write=False)
     return arr
 
@@ -442,6 +442,9 @@ class SprungMass:
         v = _positive_scalar(key, value)
         w0 = {"K": None, "omega0": v, "f0_cpm": v * TWO_PI / 60.0, "f0_hz": v * TWO_PI}[key]
         k_spring = v if w0 is None else w0 * w0 * m
+        if not (math.isfinite(k_spring) and k_spring > 0):  # over/underflow of omega0²·m
+            raise ModelError(f"{key}: {value!r} with mass {m!r} gives the spring K = omega0^2*m = "
+                             f"{k_spring!r} ton/ft, not a positive finite number")
         return cls(station=station, mass=m, K=k_spring, damping=damping, name=name)
 
 
@@ -469,6 +472,13 @@ class Scaling:
         for name, label in (("lam", "lambda"), ("nu", "nu"), ("tau", "tau")):
             object.__setattr__(self, name, _positive_scalar(label, getattr(self, name)))
         for name, derived in (("alpha", self.alpha_derived), ("beta", self.beta_derived)):
+            if not (math.isfinite(derived) and derived > 0):
+                formula = "tau^2/(lambda*nu^2)" if name == "alpha" else "1/(lambda*nu^2)"
+                given = {"lambda": self.lam, "nu": self.nu, "tau": self.tau}
+                key = max(given, key=lambda k: abs(math.log10(given[k])))  # the most extreme one
+                raise ModelError(f"{key}: lambda = {self.lam!r}, nu = {self.nu!r}, tau = {self.tau!r} give "
+                                 f"{name} = {formula} = {derived!r}, not a positive finite number")
+        for name, derived in (("alpha", self.alpha_derived), ("beta", self.beta_derived)):
             given = getattr(self, name)
             if given is None:
                 object.__setattr__(self, name, derived)
@@ -486,11 +496,14 @@ class Scaling:
 
     @property
     def alpha_derived(self) -> float:
-        return self.tau**2 / (self.lam * self.nu**2)
+        # plain products: float ** raises OverflowError where * gives inf
+        with np.errstate(over="ignore", divide="ignore"):
+            return float(np.float64(self.tau) * self.tau / (np.float64(self.lam) * self.nu * self.nu))
 
     @property
     def beta_derived(self) -> float:
-        return 1.0 / (self.lam * self.nu**2)
+        with np.errstate(over="ignore", divide="ignore"):
+            return float(1.0 / (np.float64(self.lam) * self.nu * self.nu))
 
     @property
     def is_consistent(self) -> bool:

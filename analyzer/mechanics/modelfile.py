@@ -276,9 +276,16 @@ def parse_model(data: dict, path: str | Path | None = None) -> Model:
     sprung = _sprung(ctx, data.get("sprung_mass", []), beam)
     scaling = _scaling(ctx, data["scaling"], beam) if "scaling" in data else Scaling(2e-9, 100.0, beam.dx)
     try:
-        return Model(title, beam, sprung, scaling)
+        model = Model(title, beam, sprung, scaling)
     except ModelError as exc:  # pragma: no cover - everything is checked above
         raise ctx.error(exc.message) from None
+    from .compile import check_analog_values
+
+    try:  # element values that overflow or underflow (extreme inputs or scalings)
+        check_analog_values(model)
+    except ModelError as exc:
+        raise ctx.error(exc.message) from None
+    return model
 
 
 def loads_model(text: str, path: str | Path | None = None) -> Model:
