@@ -363,8 +363,33 @@ MAX_FREQUENCY_HZ = 1e100
 SPICE_RELTOL = 1e-3
 
 
+def _log_grid(spacing: str, points: int, fstart: float, fstop: float) -> tuple[float, float, float]:
+    """``(steps, span, limit)`` of a dec/oct sweep as ngspice-39 steps it.
+
+    The points are ``fstart·10**(span·k/steps)`` (``span`` in decades) for k = 0, 1, …
+    while they stay ``<= limit``. ``oct``: ``points`` steps per octave (ratio
+    2**(1/points)). ``dec``: ngspice rounds the number of steps down to a whole
+    number, ``floor(points·log10(fstop/fstart))``, and stretches the ratio so that
+    the last step lands on ``fstop``; ``limit`` is fstop plus ngspice's tolerance
+    ``ratio·fstop·reltol``. A ``dec`` band narrower than one step (where ngspice
+    does not terminate) gives the single point ``fstart``.
+    """
+    ratio = fstop / fstart
+    # log10 of each end when the ratio itself overflows (1e-300 .. 1e90)
+    decades = math.log10(ratio) if math.isfinite(ratio) else math.log10(fstop) - math.log10(fstart)
+    if spacing == "oct":
+        steps, span = float(points), math.log10(2.0)
+    else:
+        steps = float(math.floor(decades * points))
+        if steps == 0:
+            return 1.0, 0.0, fstart
+        span = decades
+    delta = 10.0 ** (span / steps)
+    return steps, span, fstop + delta * fstop * SPICE_RELTOL
+
+
 def ac_point_count(spacing: str, points: int, fstart: float, fstop: float) -> int:
-    """Number of frequencies of ``.ac spacing points fstart fstop`` (SPICE's stepping).
+    """Number of frequencies of ``.ac spacing points fstart fstop`` (ngspice's stepping).
 
     Raises :class:`NetlistError` (no location) for a spacing other than lin/dec/oct,
     fewer than one point, fstart > fstop, a negative (lin) or non-positive (dec/oct)
@@ -387,12 +412,13 @@ def ac_point_count(spacing: str, points: int, fstart: float, fstop: float) -> in
     else:
         if fstart <= 0:
             raise NetlistError(f"{spacing} sweep needs a positive start frequency, got {fstart:g} Hz")
-        base = 10.0 if spacing == "dec" else 2.0
-        delta = base ** (1.0 / points)
-        limit = fstop + delta * fstop * SPICE_RELTOL
-        # logarithms of each end: the ratio itself may overflow (1e-300 .. 1e300)
-        decades = (math.log(limit) - math.log(fstart)) / math.log(base)
-        count = int(math.floor(min(decades * points, 2.0 * MAX_POINTS))) + 1
+        steps, span, limit = _log_grid(spacing, points, fstart, fstop)
+        if span == 0:
+            count = 1
+        else:
+            # log10(limit/fstart) without forming the ratio (it may overflow)
+            reach = math.log10(limit) - math.log10(fstart)
+            count = int(math.floor(min(reach * steps / span, 2.0 * MAX_POINTS))) + 1
     if count > MAX_POINTS:
         raise NetlistError(f"{count if count <= 2 * MAX_POINTS else 'over ' + str(2 * MAX_POINTS)} "
                            f"frequency points: at most {MAX_POINTS} are supported")

@@ -1,32 +1,41 @@
 """Frequency sweeps: SPICE's ``.ac`` frequency points and swept node voltages."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .circuit import SPICE_RELTOL, Circuit, ac_point_count, canonical_node
+from .circuit import Circuit, _log_grid, ac_point_count, canonical_node
 from .mna import MnaSystem
 
 SPACINGS = ("lin", "dec", "oct")
 
 
 def frequency_points(spacing: str, points: int, fstart: float, fstop: float) -> np.ndarray:
-    """The frequencies (Hz) of ``.ac spacing points fstart fstop``, as SPICE steps them.
+    """The frequencies (Hz) of ``.ac spacing points fstart fstop``, as ngspice steps them.
 
-    ``lin``: ``points`` values from ``fstart`` to ``fstop`` inclusive. ``dec``/``oct``:
-    ``points`` per decade/octave starting at ``fstart``, ratio ``base**(1/points)``,
-    up to ``fstop`` (plus ngspice's relative tolerance). Bad arguments (see
+    ``lin``: ``points`` values from ``fstart`` to ``fstop`` inclusive. ``oct``: ``points``
+    per octave from ``fstart``, ratio ``2**(1/points)``, up to ``fstop`` (plus ngspice's
+    relative tolerance). ``dec``: as ngspice-39, ``floor(points·log10(fstop/fstart))``
+    equal steps from ``fstart`` to exactly ``fstop`` (about ``points`` per decade); a band
+    narrower than one step is the single point ``fstart``. Bad arguments (see
     :func:`analyzer.circuit.ac_point_count`) raise :class:`NetlistError`.
     """
     count = ac_point_count(spacing, points, fstart, fstop)
     spacing = spacing.lower()
     if spacing == "lin":
         return np.linspace(fstart, fstop, count) if count > 1 else np.array([float(fstart)])
-    base = 10.0 if spacing == "dec" else 2.0
-    delta = base ** (1.0 / points)
-    limit = fstop + delta * fstop * SPICE_RELTOL
-    f = fstart * base ** (np.arange(count + 1) / points)
+    steps, span, limit = _log_grid(spacing, points, fstart, fstop)
+    if span == 0:
+        return np.array([float(fstart)])
+    k = np.arange(count + 1)
+    if span * (count + 1) / steps < 300:
+        f = fstart * 10.0 ** (span * k / steps)
+    else:  # 10**(decades) alone would overflow (1e-300 .. 1e90)
+        f = 10.0 ** (math.log10(fstart) + span * k / steps)
+    if spacing == "dec":
+        f[int(steps)] = fstop  # the stretched ratio lands here, exactly
     return f[f <= limit]
 
 

@@ -149,3 +149,14 @@ def test_usage_errors_are_one_line(capsys, argv):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "error:" in err and "--help" in err
+
+
+def test_dec_points_end_on_an_off_grid_fstop():
+    # ngspice-39: floor(10·log10(999.5)) = 29 equal steps from 1 Hz to exactly 999.5 Hz
+    from analyzer.sweep import frequency_points
+
+    f = frequency_points("dec", 10, 1.0, 999.5)
+    assert f.size == 30 and f[-1] == 999.5
+    assert f[1] == pytest.approx(999.5 ** (1 / 29), rel=1e-15)
+    assert frequency_points("dec", 3, 1.0, 1.005).tolist() == [1.0]  # narrower than one step
+    assert frequency_points("dec", 10, 1.0, 1000.0)[-1] == 1000.0

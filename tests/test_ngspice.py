@@ -113,3 +113,16 @@ R7 h 0 1k
 """
     circuit = parse(text)
     _compare(circuit, export_ngspice(circuit))
+
+
+@pytest.mark.parametrize("spec", [
+    "dec 10 1 999.5", "dec 10 1 1001", "dec 13 0.1 17", "dec 3 1 2.2", "dec 2500 1 10",
+    "dec 20 10 1meg", "oct 12 27.5 4186", "oct 3 1 64", "lin 5 0 1k",
+])
+def test_ac_points_are_ngspices(spec):
+    # off-grid fstop: ngspice-39 stretches the dec ratio so that the last point is fstop
+    circuit = parse(f"points\nI1 0 a AC 1\nR1 a 0 1\n.ac {spec}\n.end\n")
+    raw = ngspice.run_ac(export_ngspice(circuit), timeout=60)
+    ours = circuit.ac.frequencies()
+    assert ours.size == raw.frequency_hz.size
+    np.testing.assert_allclose(ours, raw.frequency_hz, rtol=1e-12)
