@@ -105,7 +105,7 @@ class _Methods:
 
 def _description(path: Path) -> str:
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        doc = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except (OSError, tomllib.TOMLDecodeError):  # load_model has already validated it
         return ""
     d = doc.get("description", "")

@@ -167,3 +167,56 @@ def test_model_checks_station_range_and_defaults_scaling():
         Model("t", b, (SprungMass(21, 1.0, 1.0),))
     m = Model("t", b)
     assert m.scaling.tau == pytest.approx(b.dx) and m.scaling.lam == 2e-9 and m.scaling.nu == 100
+
+
+GOOD_CSV = ("# dx = 10\nstation,mass,bending_flex,segment,shear_flex\n"
+            "0,1,,0,1e-6\n1,2,1e-9,1,2e-6\n2,2,2e-9,2,3e-6\n3,1,,,\n")
+
+
+def test_station_csv_values_stay_at_their_stations(tmp_path):
+    from analyzer.mechanics.model import read_station_table
+
+    p = tmp_path / "t.csv"
+    p.write_text(GOOD_CSV)
+    t = read_station_table(p)
+    assert list(t.masses) == [1, 2, 2, 1] and list(t.bending_flexibility) == [1e-9, 2e-9]
+    assert list(t.shear_flexibility) == [1e-6, 2e-6, 3e-6] and t.dx == 10.0
+    # GOPHER MARINER: station 1's bending flexibility and segment 19's shear flexibility
+    g = read_station_table("gopher_mariner_nonuniform")
+    assert g.bending_flexibility[0] == 5.205e-9 and g.bending_flexibility[-1] == 5.265e-9
+    assert g.shear_flexibility[0] == 1.135e-5 and g.shear_flexibility[-1] == 4.96e-6
+
+
+@pytest.mark.parametrize(
+    "edit, expect",
+    [  # a value in the wrong place was silently shifted to another station, or a traceback
+        (("0,1,,0,1e-6", "0,1,5e-10,0,1e-6"), "station 0 is a free end"),
+        (("1,2,1e-9,1", "1,2,,1"), "no value at interior station 1"),
+        (("1,2,1e-9", "1,,1e-9"), "column 'mass': no value at station 1"),
+        (("2,2,2e-9,2,3e-6", "2,2,2e-9,2,"), "no value for segment 2"),
+        (("3,1,,,", "3,1,,,4e-6"), "the last station 3 starts no segment"),
+        (("1,2,1e-9,1,", "1,2,1e-9,2,"), "column 'segment'"),
+        (("2,2,2e-9,2,3e-6", "2,2,2e-9,2"), "4 fields, the header has 5"),
+        (("2,2,2e-9,2,3e-6", "2,2,2e-9,2,3e-6,7"), "6 fields, the header has 5"),
+        (("1,2,1e-9", "1,2,abc"), "not a number: 'abc'"),
+    ],
+)
+def test_station_csv_errors(tmp_path, edit, expect):
+    from analyzer.mechanics.model import read_station_table
+
+    p = tmp_path / "t.csv"
+    text = GOOD_CSV.replace(*edit)
+    assert text != GOOD_CSV
+    p.write_text(text)
+    with pytest.raises(ModelError) as e:
+        read_station_table(p)
+    assert e.value.message.startswith("table: ") and expect in e.value.message, e.value.message
+
+
+def test_station_csv_not_utf8(tmp_path):
+    from analyzer.mechanics.model import read_station_table
+
+    p = tmp_path / "t.csv"
+    p.write_bytes(GOOD_CSV.replace("# dx", "# caf\xe9 dx").encode("latin-1"))
+    with pytest.raises(ModelError, match="not UTF-8"):
+        read_station_table(p)

@@ -144,3 +144,13 @@ def test_overflowing_derived_values_name_the_key(text, key):
 def test_bad_array_value_is_printed_plainly():
     msg = _err('[beam]\nmasses = [1.0, 0.0, 1.0]\nbending_flexibility = [1e-9]\ndx = 1.0\n')
     assert msg == "beam.masses: values must be positive, got 0.0 at index 1"
+
+
+def test_not_utf8_model_file_has_a_line(tmp_path):
+    p = tmp_path / "m.toml"
+    p.write_bytes(UNIFORM.replace("mu = 3.49", "mu = 3.49 # caf\xe9").encode("latin-1"))
+    with pytest.raises(ModelError) as e:  # was a UnicodeDecodeError traceback
+        load_model(p)
+    assert "not UTF-8" in e.value.message and e.value.location.line == 7
+    p.write_bytes(b"\xef\xbb\xbf" + UNIFORM.encode())  # a byte-order mark is fine
+    assert load_model(p).beam.sections == 20

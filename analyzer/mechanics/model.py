@@ -266,47 +266,128 @@ class StationTable:
 
 
 def _parse_station_csv(text: str, source: str) -> StationTable:
+    """Parse a station table, reading every value at the station or segment of its row.
+
+    Row n is station n (column ``station``, numbered 0..N in order). Per-station
+    columns (``mass``, ``mass_electrical_uF``) need a value on every row; bending
+    columns (``bending_flex``, ``bending_flex_electrical_H``) one on each interior
+    station 1..N-1 and none (blank) at the free ends 0 and N; shear columns
+    (``shear_flex``, ``shear_flex_electrical_H``) belong to the segment of their row
+    (column ``segment`` when present, numbered 0..N-1 on rows 0..N-1, else segment
+    k on row k) and need one on every segment or none at all. A value in the wrong
+    place is an error, never silently shifted to another station.
+    """
     import re
 
     dx = None
-    lines = []
-    for line in text.splitlines():
+    lines: list[tuple[int, str]] = []
+    for lineno, line in enumerate(text.splitlines(), 1):
         s = line.strip()
         if s.startswith("#"):
             m = re.search(r"dx\s*=\s*([0-9.eE+-]+)", s)
             if m and dx is None:
-                dx = float(m.group(1))
+                try:
+                    dx = float(m.group(1))
+                except ValueError:
+                    dx = None
             continue
         if s:
-            lines.append(line)
-    rows = list(csv.DictReader(io.StringIO("\n".join(lines))))
-    if not rows:
+            lines.append((lineno, line))
+    if not lines:
         raise ModelError(f"table: {source} has no data rows")
-    cols = rows[0].keys()
+    parsed = list(csv.reader([ln for _, ln in lines]))
+    header = [h.strip() for h in parsed[0]]
+    body = [(lineno, [c.strip() for c in row]) for (lineno, _), row in zip(lines[1:], parsed[1:])]
+    if not body:
+        raise ModelError(f"table: {source} has no data rows")
     for need in ("station", "mass", "bending_flex"):
-        if need not in cols:
+        if need not in header:
             raise ModelError(f"table: {source} has no column {need!r}")
+    for lineno, row in body:
+        if len(row) != len(header):
+            raise ModelError(f"table: {source}:{lineno}: {len(row)} fields, the header has {len(header)}")
+    cols = {h: i for i, h in enumerate(header)}
+    n = len(body) - 1
 
-    def column(name: str) -> np.ndarray | None:
+    def cell(name: str, r: int) -> str:
+        return body[r][1][cols[name]]
+
+    def number(name: str, r: int) -> float:
+        text = cell(name, r)
+        try:
+            return float(text)
+        except ValueError:
+            raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: not a number: {text!r}") from None
+
+    try:
+        stations = [number("station", r) for r in range(n + 1)]
+    except ModelError:
+        stations = None
+    if stations is None or stations != list(range(n + 1)):
+        raise ModelError(f"table: {source}: stations must be numbered 0..N in order")
+
+    def per_station(name: str) -> np.ndarray | None:
         if name not in cols:
             return None
-        vals = [r[name].strip() for r in rows]
-        vals = [v for v in vals if v != ""]
-        try:
-            return np.array([float(v) for v in vals]) if vals else None
-        except ValueError as exc:
-            raise ModelError(f"table: {source}: column {name!r}: {exc}") from None
+        for r in range(n + 1):
+            if cell(name, r) == "":
+                raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: no value at station {r}")
+        return np.array([number(name, r) for r in range(n + 1)])
 
-    stations = column("station")
-    n = len(rows) - 1
-    if stations is None or not np.array_equal(stations, np.arange(n + 1)):
-        raise ModelError(f"table: {source}: stations must be numbered 0..N in order")
+    def interior(name: str) -> np.ndarray | None:
+        if name not in cols:
+            return None
+        for r in (0, n):
+            if cell(name, r) != "":
+                raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: station {r} is a free "
+                                 f"end and takes no bending flexibility (leave it blank), got {cell(name, r)!r}")
+        for r in range(1, n):
+            if cell(name, r) == "":
+                raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: no value at interior station {r}")
+        return np.array([number(name, r) for r in range(1, n)])
+
+    def segment_rows() -> list[int]:
+        """Row of segment k, k = 0..N-1."""
+        if "segment" not in cols:
+            return list(range(n))
+        for r in range(n + 1):
+            text = cell("segment", r)
+            want = str(r) if r < n else ""
+            if text == want:
+                continue
+            try:
+                ok = r < n and float(text) == r
+            except ValueError:
+                ok = False
+            if not ok:
+                raise ModelError(f"table: {source}:{body[r][0]}: column 'segment': row of station {r} must "
+                                 + (f"hold segment {r} (stations {r}..{r + 1})" if r < n else
+                                    "leave it blank (no segment beyond the last station)")
+                                 + f", got {text!r}")
+        return list(range(n))
+
+    seg_rows = segment_rows()
+
+    def per_segment(name: str) -> np.ndarray | None:
+        if name not in cols:
+            return None
+        given = [cell(name, r) != "" for r in seg_rows]
+        if cell(name, n) != "":
+            raise ModelError(f"table: {source}:{body[n][0]}: column {name!r}: the last station {n} starts no "
+                             f"segment (leave it blank), got {cell(name, n)!r}")
+        if not any(given):
+            return None
+        if not all(given):
+            k = given.index(False)
+            raise ModelError(f"table: {source}:{body[seg_rows[k]][0]}: column {name!r}: no value for segment {k}")
+        return np.array([number(name, r) for r in seg_rows])
+
     return StationTable(
-        masses=column("mass"), bending_flexibility=column("bending_flex"),  # type: ignore[arg-type]
-        shear_flexibility=column("shear_flex"), dx=dx,
-        mass_electrical_uF=column("mass_electrical_uF"),
-        bending_flex_electrical_H=column("bending_flex_electrical_H"),
-        shear_flex_electrical_H=column("shear_flex_electrical_H"),
+        masses=per_station("mass"), bending_flexibility=interior("bending_flex"),  # type: ignore[arg-type]
+        shear_flexibility=per_segment("shear_flex"), dx=dx,
+        mass_electrical_uF=per_station("mass_electrical_uF"),
+        bending_flex_electrical_H=interior("bending_flex_electrical_H"),
+        shear_flex_electrical_H=per_segment("shear_flex_electrical_H"),
         source=source,
     )
 
@@ -324,9 +405,11 @@ def read_station_table(source: str | Path) -> StationTable:
             raise ModelError(f"data: no shipped data set named {s!r}")
         return _parse_station_csv(res.read_text(encoding="utf-8"), s)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise ModelError(f"table: cannot read {s}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"table: {s} is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     return _parse_station_csv(text, s)
 
 

@@ -302,7 +302,11 @@ def load_model(path: str | Path) -> Model:
     """Read a model file (TOML)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark (some editors) is not an error
     except OSError as exc:
         raise ModelError(f"cannot read model file: {exc.strerror or exc}", Location(str(path), None)) from None
+    except UnicodeDecodeError as exc:
+        line = p.read_bytes()[: exc.start].count(b"\n") + 1
+        raise ModelError(f"not UTF-8 text ({exc.reason}); TOML files are UTF-8",
+                         Location(str(path), line)) from None
     return loads_model(text, p)
