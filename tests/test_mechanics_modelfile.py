@@ -154,3 +154,14 @@ def test_not_utf8_model_file_has_a_line(tmp_path):
     assert "not UTF-8" in e.value.message and e.value.location.line == 7
     p.write_bytes(b"\xef\xbb\xbf" + UNIFORM.encode())  # a byte-order mark is fine
     assert load_model(p).beam.sections == 20
+
+
+def test_too_many_sections_is_an_error_not_an_out_of_memory_kill():
+    from analyzer.mechanics.modelfile import MAX_SECTIONS
+
+    msg = _err(UNIFORM.replace("sections = 20", "sections = 100000000"))
+    assert msg.startswith("beam.sections: 100000000 is more than"), msg
+    masses = ", ".join(["1.0"] * (MAX_SECTIONS + 2))
+    flex = ", ".join(["1e-9"] * MAX_SECTIONS)
+    msg = _err(f"[beam]\nmasses = [{masses}]\nbending_flexibility = [{flex}]\ndx = 1.0\n")
+    assert msg.startswith("beam.masses:") and "more than" in msg, msg
