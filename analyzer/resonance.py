@@ -638,7 +638,9 @@ def _dense_eigen(p: _Pencil, lo: float, hi: float, notes: list[str]
     for i in np.nonzero(growing)[0]:
         c = _refine_group(p, z[i:i + 1], vr[:, i:i + 1], vl[:, i:i + 1])
         zi = complex(c.z[0]) if c is not None else complex(z[i])
-        if zi.real > 1e-9 * abs(zi) and zi.imag >= 0:
+        if abs(zi.imag) <= 1e-12 * abs(zi):  # a real eigenvalue (rounding may leave −0.0 or −1e-17j)
+            zi = complex(zi.real, 0.0)
+        if zi.real > 1e-9 * abs(zi) and zi.imag >= 0:  # one of each conjugate pair
             unstable.append(zi * p.s0)
     return clusters, zero, unstable, z[finite]
 
@@ -1371,9 +1373,10 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     if result.unstable:
         fastest = max(result.unstable, key=lambda s: s.real)
         notes.append(f"the network is active: {len(result.unstable)} natural frequenc"
-                     f"{'y has' if len(result.unstable) == 1 else 'ies have'} Re s > 0 and grow "
-                     f"with time (fastest s = {fastest.real:.6g}{fastest.imag:+.6g}j 1/s); check "
-                     "controlled-source and transformer polarities")
+                     f"{'y has' if len(result.unstable) == 1 else 'ies have'} Re s > 0 and "
+                     f"grow{'s' if len(result.unstable) == 1 else ''} with time (fastest s = "
+                     f"{fastest.real:.6g}{fastest.imag:+.6g}j 1/s); check controlled-source and "
+                     "transformer polarities and K couplings")
     matched, peaks = _bench(p, modes, w_lo, w_hi, points, notes)
     result.bench_peaks_hz = [w / _TWO_PI for w in peaks]
     nodes, branches = system.nodes, system.branches

@@ -427,3 +427,20 @@ def test_winding_count_counts_zeros_and_deflated_values():
     fake = np.array([0.1 * w_lo / s0 + 1j * 0.5 * (w_lo + w_hi) / s0])
     assert resonance._winding_count(p, region, fake) == 3
     assert resonance._winding_count(p, region, 1j * w[3:7] / s0) == 0
+
+
+def test_real_growing_eigenvalue_is_reported():
+    # k = 0.9, 0.9, −0.9 between three equal inductors: L/L0 has eigenvalues 1.9, 1.9, −0.8,
+    # so one mode has s² = 1/(0.8·L0·C) > 0, a real s > 0 (refinement leaves it −1e-17j,
+    # which the one-of-each-conjugate-pair filter dropped)
+    from analyzer.netlist import parse
+
+    c = parse("k\nI1 0 a AC 1\nC1 a 0 1u\nL1 a 0 1m\nL2 b 0 1m\nC2 b 0 1u\nL3 c 0 1m\n"
+              "C3 c 0 1u\nK1 L1 L2 0.9\nK2 L2 L3 0.9\nK3 L1 L3 -0.9\n")
+    r = find_resonances(c, 100, 1e5)
+    assert len(r.unstable) == 1
+    assert r.unstable[0].real == pytest.approx(1 / np.sqrt(0.8e-3 * 1e-6), rel=1e-9)
+    assert r.unstable[0].imag == 0
+    assert any("active" in w and "grows" in w for w in r.warnings)
+    # the two lossless modes at 1/(2π√(1.9·L0·C))
+    assert r.frequencies_hz == pytest.approx([1 / (2 * np.pi * np.sqrt(1.9e-3 * 1e-6))] * 2, rel=1e-9)
