@@ -231,6 +231,10 @@ def cmd_resonances(args) -> None:
     circuit, form = _load_solvable(args.netlist)
     start, stop = _band(args, circuit)
     result = find_resonances(circuit, start, stop, form=form, check_topology=False)
+    if result.fmin_hz > start:  # fmin = 0: the library starts the band at 1e-6 × fmax
+        print(f"{args.netlist}: warning: the band starts at {result.fmin_hz:g} Hz, not {start:g} Hz "
+              "(0 Hz modes are never resonances); give --start to search lower", file=sys.stderr)
+        start = result.fmin_hz
     for w in result.warnings:
         print(f"{args.netlist}: warning: {w}", file=sys.stderr)
     if args.json:

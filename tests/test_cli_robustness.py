@@ -160,3 +160,13 @@ def test_dec_points_end_on_an_off_grid_fstop():
     assert f[1] == pytest.approx(999.5 ** (1 / 29), rel=1e-15)
     assert frequency_points("dec", 3, 1.0, 1.005).tolist() == [1.0]  # narrower than one step
     assert frequency_points("dec", 10, 1.0, 1000.0)[-1] == 1000.0
+
+
+def test_resonance_band_from_zero_says_where_it_starts(capsys):
+    # fmin = 0 searches from 1e-6·fmax: the 1.59 kHz resonance is below 1e4 Hz, and the
+    # table used to claim "0 resonances in 0 .. 1e+10 Hz" without a word
+    assert main(["resonances", str(ROOT / "netlists" / "rlc_series.cir"), "--start", "0",
+                 "--stop", "1e10"]) == 0
+    out, err = capsys.readouterr()
+    assert "in 10000 .. 1e+10 Hz" in out.splitlines()[0]
+    assert "warning: the band starts at 10000 Hz" in err
