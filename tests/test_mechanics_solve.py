@@ -82,6 +82,12 @@ def test_analog_is_the_default_and_honours_max_cpm():
     assert [round(m.cpm, 2) for m in an] == [round(m.cpm, 2) for m in solve_modes(model, "lumped", max_cpm=500)]
 
 
+def test_max_cpm_below_the_first_mode_lists_nothing_by_every_method():
+    model = ANALOG_CASES["uniform_sprung"]  # first mode ~49 cpm; the analog band was inverted
+    for method in ("analog", "lumped", "exact"):
+        assert solve_modes(model, method, max_cpm=10) == []
+
+
 def test_report_script_runs():
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "report_tables.py")],
                          capture_output=True, text=True, timeout=300)

@@ -64,6 +64,8 @@ def analog_modes(model: Model, max_cpm: float | None = None, drive_station: int 
         raise ModelError(f"method analog: the circuit core's resonance finder is unavailable ({exc})") from None
     compiled = compile_model(model, drive_station=drive_station)
     fmin, fmax = analog_band_hz(model, max_cpm)
+    if fmax <= fmin:  # max_cpm far below the first elastic mode: nothing to list (as lumped)
+        return []
     kwargs = {}
     if "points" in inspect.signature(find_resonances).parameters:
         kwargs["points"] = BENCH_POINTS  # the bench sweep only flags excitation; keep it short
