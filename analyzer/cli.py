@@ -563,11 +563,35 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _check_outputs(args) -> None:
+    """No output may overwrite an input (``export-spice deck.cir -o deck.cir``) or
+    another output."""
+    inputs = [getattr(args, a) for a in ("netlist", "model", "compare") if getattr(args, a, None)]
+    inputs += list(getattr(args, "models", None) or [])
+    outputs = [(o, getattr(args, a)) for a, o in (("output", "-o"), ("plot", "--plot"))
+               if getattr(args, a, None)]
+    for option, path in outputs:
+        for source in inputs:
+            if _same_file(path, source):
+                raise CliError(f"{option} {path}: is the input file {source}; "
+                               "choose another output name")
+    if len(outputs) == 2 and _same_file(outputs[0][1], outputs[1][1]):
+        raise CliError(f"-o and --plot name the same file {outputs[0][1]}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     func: Callable = args.func
     try:
+        _check_outputs(args)
         func(args)
     except AnalyzerError as exc:
         print(str(exc), file=sys.stderr)

@@ -170,3 +170,22 @@ def test_resonance_band_from_zero_says_where_it_starts(capsys):
     out, err = capsys.readouterr()
     assert "in 10000 .. 1e+10 Hz" in out.splitlines()[0]
     assert "warning: the band starts at 10000 Hz" in err
+
+
+# ---- outputs ---------------------------------------------------------------------------------
+
+def test_output_may_not_overwrite_the_input(tmp_path, capsys, monkeypatch):
+    p = deck(tmp_path, (ROOT / "netlists" / "rlc_series.cir").read_text())
+    before = p.read_text()
+    monkeypatch.chdir(tmp_path)
+    assert "is the input file" in fails(capsys, ["export-spice", p, "-o", "./deck.cir"])
+    assert "is the input file" in fails(capsys, ["resonances", p, "-o", p])
+    model = ROOT / "models" / "gopher_uniform.toml"
+    assert "is the input file" in fails(capsys, ["build", model, "-o", model.parent / ".." / "models" / model.name])
+    assert p.read_text() == before
+
+
+def test_output_and_plot_differ(tmp_path, capsys):
+    out = tmp_path / "x.csv"
+    msg = fails(capsys, ["sweep", ROOT / "netlists" / "rlc_series.cir", "-o", out, "--plot", out])
+    assert "--plot" in msg and not out.exists()
