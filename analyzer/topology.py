@@ -64,6 +64,10 @@ SUPPORT_RTOL = 1e-6
 _MAX_LISTED = 12
 
 _CURRENT_DEFINED = (CurrentSource, VCCS, CCCS)
+#: R, L, C values and transformer ratios must lie within [1/VALUE_RANGE, VALUE_RANGE],
+#: gains and AC source magnitudes at most VALUE_RANGE: with frequencies up to 1e100 Hz
+#: every product the solvers form (ω·C, ω²·L·C, row scalings) stays a finite double
+VALUE_RANGE = 1e100
 
 
 def check(circuit: Circuit, *, numerical: bool = True, matrix: bool = True) -> None:
@@ -92,6 +96,7 @@ def check(circuit: Circuit, *, numerical: bool = True, matrix: bool = True) -> N
     circuit.resolve_references()
     if len(circuit) == 0:
         return
+    _check_ranges(circuit)
     if not _all_grounded(circuit, True):
         _check_ground(circuit)
     if not _all_grounded(circuit, False):
@@ -102,6 +107,32 @@ def check(circuit: Circuit, *, numerical: bool = True, matrix: bool = True) -> N
     _check_structural(system)
     if numerical:
         _check_numerical(system)
+
+
+def _check_ranges(circuit: Circuit) -> None:
+    """Check 0: values a double-precision solve can handle (see :data:`VALUE_RANGE`)."""
+    from .circuit import (
+        CCVS, VCVS, Capacitor, Inductor, Resistor, VoltageSource,
+    )
+
+    lo, hi = 1.0 / VALUE_RANGE, VALUE_RANGE
+    for e in circuit:
+        if isinstance(e, (Resistor, Capacitor, Inductor)):
+            what = {Resistor: "resistance", Capacitor: "capacitance", Inductor: "inductance"}[type(e)]
+            v, positive = e.value, True
+        elif isinstance(e, IdealTransformer):
+            what, v, positive = "turns ratio", e.ratio, True
+        elif isinstance(e, (VCVS, VCCS, CCCS, CCVS)):
+            what, v, positive = "gain", e.gain, False
+        elif isinstance(e, (VoltageSource, CurrentSource)):
+            what, v, positive = "AC magnitude", e.ac, False
+        else:
+            continue
+        a = abs(v)
+        if a > hi or (positive and a < lo):
+            span = f"{lo:g} .. {hi:g}" if positive else f"at most {hi:g}"
+            raise TopologyError(f"{e.name}: {what} {v:g} is outside the range the solver "
+                                f"handles in double precision ({span} in magnitude)", e.location)
 
 
 # ---- graph helpers ------------------------------------------------------------------
@@ -371,9 +402,16 @@ def _check_numerical(system: "MnaSystem") -> None:
     if n == 0:
         return
     G, C = sp.csr_matrix(system.G, dtype=complex), sp.csr_matrix(system.C, dtype=complex)
-    t, d1, d2 = balanced_scale(G, C)
-    Gs = sp.diags(d1) @ G @ sp.diags(d2)
-    Cs = sp.diags(d1) @ C @ sp.diags(d2)
+    with np.errstate(all="ignore"):
+        t, d1, d2 = balanced_scale(G, C)
+        Gs = sp.diags(d1) @ G @ sp.diags(d2)
+        Cs = sp.diags(d1) @ C @ sp.diags(d2)
+    if not (math.isfinite(t) and t > 0 and np.all(np.isfinite(Gs.data)) and np.all(np.isfinite(Cs.data))
+            and np.all(np.isfinite(d1) & (d1 > 0)) and np.all(np.isfinite(d2) & (d2 > 0))):
+        # (an overflow inside the scaling leaves an infinite entry or a zero scale factor)
+        text, loc = _extremes(system.circuit)
+        raise TopologyError(f"the element values span too wide a range to solve in double "
+                            f"precision{text}", loc)
     # Two generic points in the right half-plane: no natural frequency of a passive
     # network lies there, so only a singular pencil is singular at both.
     points = (t * complex(math.cos(1.1), math.sin(1.1)), 3.7 * t * complex(math.cos(0.45), math.sin(0.45)))
@@ -397,6 +435,20 @@ def _check_numerical(system: "MnaSystem") -> None:
     raise TopologyError("the circuit equations are singular at every frequency "
                         f"(the {n}×{n} MNA matrix has no LU factorisation at two generic "
                         "frequencies): part of the circuit is undetermined")
+
+
+def _extremes(circuit) -> tuple[str, object]:
+    """`` (largest R/L/C value: C12 = 1e+308, smallest: …)`` and the location of the
+    more extreme of the two (in decades from 1)."""
+    from .circuit import Capacitor, Inductor, Resistor
+
+    vals = [(abs(e.value), e) for e in circuit if isinstance(e, (Resistor, Capacitor, Inductor))]
+    if not vals:
+        return "", None
+    hi, lo = max(vals, key=lambda v: v[0]), min(vals, key=lambda v: v[0])
+    worst = max((hi, lo), key=lambda v: abs(math.log10(v[0])))
+    return (f" (largest R/L/C value: {hi[1].name} = {hi[0]:g}, smallest: {lo[1].name} = {lo[0]:g})",
+            worst[1].location)
 
 
 def _lu_regular(a: "sp.spmatrix", exact: bool = False) -> bool:

@@ -189,3 +189,21 @@ def test_output_and_plot_differ(tmp_path, capsys):
     out = tmp_path / "x.csv"
     msg = fails(capsys, ["sweep", ROOT / "netlists" / "rlc_series.cir", "-o", out, "--plot", out])
     assert "--plot" in msg and not out.exists()
+
+
+# ---- element values a double cannot carry through the solve -------------------------------
+
+@pytest.mark.parametrize("cmd", ["sweep", "resonances"])
+@pytest.mark.parametrize("text, line, name", [
+    # lossless, certified reciprocal path: was a ValueError traceback (infs in eigh)
+    ("t\nI1 0 a AC 1\nC1 a 0 1e308\nL1 a 0 1m\nC2 b 0 1u\nL2 a b 1m\n.ac dec 10 1 1e5\n", 3, "C1"),
+    # the overflowing scaling made these "singular at every frequency"
+    ("t\nV1 in 0 AC 1\nF1 a 0 V1 2\nL1 a c 1e308\nC1 c 0 1u\n.ac dec 5 100 1e5\n", 4, "L1"),
+    # a near-short: RuntimeWarnings and a lost resonance
+    ("t\nV1 in 0 AC 1\nRs a 0 1e-300\nR1 in a 10\nL1 a c 10m\nC1 c 0 1u\n.ac dec 5 100 1e5\n", 3, "Rs"),
+])
+def test_values_beyond_double_range(tmp_path, capsys, cmd, text, line, name):
+    p = deck(tmp_path, text)
+    msg = fails(capsys, [cmd, p])
+    assert msg.startswith(f"{p}:{line}: {name}: ") and "outside the range" in msg
+
