@@ -598,7 +598,11 @@ def _dense_eigen(p: _Pencil, lo: float, hi: float, notes: list[str]
     Re z > 0 anywhere (1/s), and every finite eigenvalue (z units; the refined values
     where refined) for deflating the independent count."""
     a, b = p.Gs.toarray(), -p.Cs.toarray()
-    (alpha, beta), vl, vr = la.eig(a, b, left=True, right=True, homogeneous_eigvals=True)
+    try:
+        (alpha, beta), vl, vr = la.eig(a, b, left=True, right=True, homogeneous_eigvals=True)
+    except (la.LinAlgError, ValueError) as exc:  # QZ did not converge / non-finite entries
+        raise AnalyzerError(f"the eigen-analysis failed ({exc}): the element values are too "
+                            "extreme for this band") from None
     finite = np.abs(beta) > 1e-12 * np.abs(alpha)
     z = np.full(alpha.shape, np.inf + 0j)
     z[finite] = alpha[finite] / beta[finite]

@@ -207,3 +207,11 @@ def test_values_beyond_double_range(tmp_path, capsys, cmd, text, line, name):
     msg = fails(capsys, [cmd, p])
     assert msg.startswith(f"{p}:{line}: {name}: ") and "outside the range" in msg
 
+
+def test_extreme_but_allowed_values_do_not_crash(tmp_path, capsys):
+    # QZ does not converge for this pencil (LinAlgError traceback before)
+    p = deck(tmp_path, "t\nI1 0 a AC 1e100\nC1 a 0 1e100\nL1 a 0 1e50\nC2 b 0 1e100\nL2 a b 1e50\n"
+                       "R1 b 0 1\nN1 b 0 c 0 1e100\nC3 c 0 1e-100\n")
+    rc = main(["resonances", str(p), "--start", "1e90", "--stop", "1e100"])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.splitlines()) == 1 and "eigen-analysis failed" in err
