@@ -380,7 +380,7 @@ def _log_grid(spacing: str, points: int, fstart: float, fstop: float) -> tuple[f
     if spacing == "oct":
         steps, span = float(points), math.log10(2.0)
     else:
-        steps = float(math.floor(decades * points))
+        steps = float(math.floor(min(decades * points, 4.0 * MAX_POINTS)))  # (may be inf)
         if steps == 0:
             return 1.0, 0.0, fstart
         span = decades

@@ -102,6 +102,7 @@ def test_table_of_a_lossy_circuit_with_an_undamped_mode(tmp_path, capsys):
     ("lin 3 0 1.7e308", "above the supported"),        # 2π·f overflowed
     ("lin 1e30 1 10", "frequency points: at most"),    # numpy "maximum allowed size"
     ("dec 1000000000 1 10", "frequency points: at most"),
+    ("dec 1e308 1 1e90", "frequency points: at most"),  # points × decades = inf
 ])
 def test_bad_ac_line_is_located(tmp_path, capsys, ac, fragment):
     p = deck(tmp_path, f"t\nI1 0 a AC 1\nR1 a 0 1\n.ac {ac}\n")
