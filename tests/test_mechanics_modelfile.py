@@ -165,3 +165,19 @@ def test_too_many_sections_is_an_error_not_an_out_of_memory_kill():
     flex = ", ".join(["1e-9"] * MAX_SECTIONS)
     msg = _err(f"[beam]\nmasses = [{masses}]\nbending_flexibility = [{flex}]\ndx = 1.0\n")
     assert msg.startswith("beam.masses:") and "more than" in msg, msg
+
+
+def test_scaling_warning_points_at_the_model_file_line(tmp_path):
+    import warnings
+
+    from analyzer.mechanics.model import ScalingWarning
+
+    p = tmp_path / "alpha.toml"
+    p.write_text(UNIFORM + "[scaling]\nlambda = 2e-9\nnu = 100\nalpha = 3.0e7\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_model(p)
+    (w,) = [w for w in caught if issubclass(w.category, ScalingWarning)]
+    # was reported at modelfile.py's own source line, not the user's file
+    assert w.filename == str(p) and w.lineno == 11
+    assert str(w.message).startswith("scaling.alpha: 3e+07 differs from tau^2/(lambda*nu^2)")

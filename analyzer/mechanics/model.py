@@ -534,6 +534,10 @@ class SprungMass:
 # ---------------------------------------------------------------------------
 # scaling
 # ---------------------------------------------------------------------------
+class ScalingWarning(UserWarning):
+    """A given α or β differs from τ²/(λν²) or 1/(λν²) by more than 2 %."""
+
+
 @dataclass(frozen=True)
 class Scaling:
     """Mechanical → electrical scalings (DOMAIN.md §4).
@@ -572,9 +576,9 @@ class Scaling:
             if rel > SCALING_TOLERANCE:
                 formula = "tau^2/(lambda*nu^2)" if name == "alpha" else "1/(lambda*nu^2)"
                 warnings.warn(
-                    f"scaling {name} = {given:.6g} differs from {formula} = {derived:.6g} "
+                    f"{name}: {given:.6g} differs from {formula} = {derived:.6g} "
                     f"by {100 * rel:.1f} %; the circuit will not represent the beam faithfully",
-                    stacklevel=3,
+                    ScalingWarning, stacklevel=3,
                 )
 
     @property

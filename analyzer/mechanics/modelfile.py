@@ -42,11 +42,14 @@ from __future__ import annotations
 
 import re
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any
 
 from ..errors import Location, ModelError
-from .model import Beam, Model, Scaling, SprungMass, beam_from_station_table, read_station_table
+from .model import (
+    Beam, Model, Scaling, ScalingWarning, SprungMass, beam_from_station_table, read_station_table,
+)
 
 TOP_KEYS = {"title", "description", "beam", "sprung_mass", "scaling"}
 UNIFORM_KEYS = {"sections", "length", "EI", "mu", "KAG", "rotary_inertia_per_length"}
@@ -63,8 +66,9 @@ MAX_SECTIONS = 2000
 
 
 class _Ctx:
-    def __init__(self, path: str | None):
+    def __init__(self, path: str | None, text: str | None = None):
         self.location = Location(path, None)
+        self.text = text
 
     def error(self, message: str) -> ModelError:
         return ModelError(message, self.location)
@@ -259,9 +263,32 @@ def _scaling(ctx: _Ctx, t: Any, beam: Beam) -> Scaling:
     vals = {k: _number(ctx, t, k, p) for k in SCALING_KEYS}
     tau = vals["tau"] if vals["tau"] is not None else beam.dx
     try:
-        return Scaling(vals["lambda"], vals["nu"], tau, alpha=vals["alpha"], beta=vals["beta"])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ScalingWarning)
+            scaling = Scaling(vals["lambda"], vals["nu"], tau, alpha=vals["alpha"], beta=vals["beta"])
     except ModelError as exc:
         raise _rewrap(ctx, exc, p) from None
+    for w in caught:  # re-issued at the model file's line of the key, not at this module's
+        if not issubclass(w.category, ScalingWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+            continue
+        key = str(w.message).split(":", 1)[0]
+        warnings.warn_explicit(f"{p}{w.message}", ScalingWarning, ctx.location.file or "<model>",
+                               _key_line(ctx.text, key), registry=_WARNED)
+    return scaling
+
+
+#: warnings already shown (a model loaded twice in one run warns once)
+_WARNED: dict = {}
+
+
+def _key_line(text: str | None, key: str) -> int:
+    """1-based line of the first ``key = ...`` in ``text`` (0 when unknown)."""
+    if text:
+        for i, line in enumerate(text.splitlines(), 1):
+            if re.match(rf"\s*{re.escape(key)}\s*=", line):
+                return i
+    return 0
 
 
 def _strip_location(message: str) -> tuple[str, int | None]:
@@ -269,9 +296,12 @@ def _strip_location(message: str) -> tuple[str, int | None]:
     return message, (int(m.group(1)) if m else None)
 
 
-def parse_model(data: dict, path: str | Path | None = None) -> Model:
-    """A :class:`Model` from an already parsed TOML document (a dict)."""
-    ctx = _Ctx(None if path is None else str(path))
+def parse_model(data: dict, path: str | Path | None = None, text: str | None = None) -> Model:
+    """A :class:`Model` from an already parsed TOML document (a dict).
+
+    ``text`` (the TOML source, optional) lets warnings point at the line of their key.
+    """
+    ctx = _Ctx(None if path is None else str(path), text)
     base = None if path is None else Path(path).parent
     if not isinstance(data, dict):
         raise ctx.error("model: must be a TOML table")
@@ -306,7 +336,7 @@ def loads_model(text: str, path: str | Path | None = None) -> Model:
     except tomllib.TOMLDecodeError as exc:
         msg, line = _strip_location(str(exc))
         raise ModelError(f"TOML syntax: {msg}", Location(None if path is None else str(path), line)) from None
-    return parse_model(data, path)
+    return parse_model(data, path, text)
 
 
 def load_model(path: str | Path) -> Model:
