@@ -189,6 +189,19 @@ def _tokenize(text: str, loc: Location) -> list[_Tok]:
     return toks
 
 
+_NEWLINE_RE = re.compile(r"\r\n|\r|\n")
+
+
+def _lines(text: str) -> list[str]:
+    """Physical lines, split at line feeds and carriage returns only, as an editor
+    numbers them. (``str.splitlines`` also splits at form feeds, NEL, U+2028 …, which
+    would shift every later line number and cut a line in two.)"""
+    lines = _NEWLINE_RE.split(text)
+    if lines and lines[-1] == "":
+        lines.pop()
+    return lines
+
+
 class _Reader:
     """Reads files into logical lines, expanding ``.include`` and dropping
     comments and ``.control`` blocks."""
@@ -208,7 +221,7 @@ class _Reader:
                 self._logical(current, filename, stack)
                 current = None
 
-        for lineno, raw in enumerate(text.splitlines(), start=1):
+        for lineno, raw in enumerate(_lines(text), start=1):
             loc = Location(filename, lineno)
             if has_title and lineno == 1:
                 title = raw.strip()
@@ -840,9 +853,9 @@ def write(circuit: Circuit) -> str:
     name not starting with its element letter, or containing blanks or
     ``= ( ) { } , ; ' " $``). A title with line breaks is joined into one line.
     """
-    title = " ".join(circuit.title.splitlines())
+    title = " ".join(_lines(circuit.title))
     lines = [title]
-    lines += [f"* {note}".rstrip() for text in circuit.notes for note in text.splitlines()]
+    lines += [f"* {note}".rstrip() for text in circuit.notes for note in _lines(text)]
     lines += [_element_line(e) for e in circuit]
     if circuit.ac is not None:
         a = circuit.ac

@@ -216,3 +216,22 @@ def test_extreme_but_allowed_values_do_not_crash(tmp_path, capsys):
     rc = main(["resonances", str(p), "--start", "1e90", "--stop", "1e100"])
     err = capsys.readouterr().err
     assert rc == 2 and len(err.splitlines()) == 1 and "eigen-analysis failed" in err
+
+
+# ---- line numbers and names ---------------------------------------------------------------
+
+@pytest.mark.parametrize("sep", ["\x0c", "\x85", "\u2028", "\x1c", "\x0b"])
+def test_only_line_feeds_and_returns_end_lines(tmp_path, capsys, sep):
+    # str.splitlines() cut "* page break <FF> here" in two: "here" became an H element
+    # and every later line number was one too high
+    p = deck(tmp_path, f"t\n* page break {sep} here\nI1 0 a AC 1\nR1 a 0 -1\n")
+    assert fails(capsys, ["sweep", p, "--start", "1", "--stop", "2"]).startswith(f"{p}:4: R1: ")
+
+
+def test_carriage_returns_still_end_lines():
+    from analyzer.netlist import parse, write
+
+    c = parse("t\r\nR1 a 0 1\rR2 a 0 2\r\n")
+    assert [e.name for e in c] == ["R1", "R2"]
+    c.title = "form\x0cfeed"
+    assert parse(write(c)).title == "form\x0cfeed"
