@@ -402,6 +402,17 @@ def _subckt_header(line: _Line) -> _Subckt:
 # ---------------------------------------------------------------------------
 # stage 3: flatten into a Circuit
 
+#: what a name may not contain: blanks and the characters the syntax reserves
+#: (the writer refuses them, so a parsed circuit always writes back)
+_SAFE_NAME_RE = re.compile(r"(?:[^\s=(){},;'\"$]|\$(?!\Z))+\Z")  # "a$b" is a name, "a$ " a comment
+
+
+def _check_name(text: str, what: str, line: "_Line", elem: str) -> None:
+    if not _SAFE_NAME_RE.match(text) or not text.isprintable():
+        prefix = "" if text == elem else f"{elem}: "
+        raise NetlistError(f"{prefix}invalid {what} {text!r} (names may not contain blanks, "
+                           f"control characters or = ( ) {{ }} , ; ' \")", line.loc)
+
 
 @contextmanager
 def _at(loc: Location) -> Iterator[None]:
@@ -429,6 +440,7 @@ class _Ctx:
         n = canonical_node(tok.text)
         if n == "0":
             return n
+        _check_name(tok.text, "node name", line, elem)
         if n in self.ports:
             return self.ports[n]
         return f"{self.path.lower()}.{n}" if self.path else n
@@ -531,6 +543,8 @@ class _Builder:
         name = line.toks[0].text
         letter = name[0].upper()
         handler = getattr(self, f"elem_{letter}", None) if letter.isascii() else None
+        if handler is not None:
+            _check_name(name, "element name", line, name)
         if handler is None:
             if letter in _NONLINEAR:
                 raise NetlistError(
@@ -811,11 +825,9 @@ def parse_file(path: str | os.PathLike[str]) -> Circuit:
 # ---------------------------------------------------------------------------
 # writer
 
-_SAFE_NAME_RE = re.compile(r"[^\s=(){},;'\"$]+\Z")
-
-
-def _safe(text: str, what: str) -> str:
-    if not _SAFE_NAME_RE.match(text) or text.startswith(("*", "+", ".")):
+def _safe(text: str, what: str, line_start: bool = False) -> str:
+    if not _SAFE_NAME_RE.match(text) or not text.isprintable() or (
+            line_start and text.startswith(("*", "+", "."))):
         raise ValueError(f"cannot write {what} {text!r}: it contains characters the netlist syntax reserves")
     return text
 
@@ -825,7 +837,7 @@ def _element_line(e: Element) -> str:
     if not letter or not e.name[:1].upper() == letter:
         raise ValueError(
             f"cannot write element {e.name!r}: a {type(e).__name__} name must start with {letter!r}")
-    name = _safe(e.name, "element name")
+    name = _safe(e.name, "element name", line_start=True)
 
     def nodes(*ns: str) -> str:
         return " ".join(_safe(n, "node name") for n in ns)

@@ -235,3 +235,26 @@ def test_carriage_returns_still_end_lines():
     assert [e.name for e in c] == ["R1", "R2"]
     c.title = "form\x0cfeed"
     assert parse(write(c)).title == "form\x0cfeed"
+
+
+@pytest.mark.parametrize("line, fragment", [
+    ("R1 a v) 1", "R1: invalid node name 'v)'"),
+    ('R1 a"b 0 1', "invalid node name 'a\"b'"),
+    ("R1 a} 0 1", "invalid node name 'a}'"),
+    ("R(1) a 0 1", "invalid element name 'R(1)'"),
+    ("R\x01 a 0 1", "invalid element name 'R\\x01'"),
+])
+def test_names_the_writer_cannot_write_are_refused(tmp_path, capsys, line, fragment):
+    # they parsed, then export-spice died with the writer's ValueError traceback
+    p = deck(tmp_path, f"t\nI1 0 a AC 1\n{line}\nR9 a 0 1\n")
+    msg = fails(capsys, ["export-spice", p, "-o", tmp_path / "x.cir"])
+    assert msg.startswith(f"{p}:3: ") and fragment in msg and "\x01" not in msg
+
+
+def test_unusual_but_writable_node_names_round_trip(tmp_path):
+    from analyzer.netlist import parse, write
+
+    c = parse("t\nI1 0 * AC 1\nR1 * +x 1\nR2 +x .y 1\nR3 .y a$b 1\nR$4 a$b 0 1\n")
+    assert c.nodes == ["*", "+x", ".y", "a$b"]
+    assert parse(write(c)) == c
+    assert main(["export-spice", str(deck(tmp_path, write(c))), "-o", str(tmp_path / "x.cir")]) == 0
