@@ -15,6 +15,7 @@ import json
 import os
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -592,7 +593,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable = args.func
     try:
         _check_outputs(args)
-        func(args)
+        with warnings.catch_warnings():
+            # numpy's floating-point RuntimeWarnings are not messages for a user: the
+            # library checks its results and reports what matters in its own words
+            warnings.simplefilter("ignore", RuntimeWarning)
+            func(args)
     except AnalyzerError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_USAGE

@@ -3,6 +3,7 @@ exit status 2, no output file. Each case here is an input that once escaped as a
 uncaught exception (or a wrong answer) from the CLI."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import pytest
@@ -258,3 +259,20 @@ def test_unusual_but_writable_node_names_round_trip(tmp_path):
     assert c.nodes == ["*", "+x", ".y", "a$b"]
     assert parse(write(c)) == c
     assert main(["export-spice", str(deck(tmp_path, write(c))), "-o", str(tmp_path / "x.cir")]) == 0
+
+
+def test_numpy_runtime_warnings_stay_off_stderr(tmp_path, capsys, monkeypatch):
+    import numpy as np
+
+    import analyzer.cli as cli
+
+    def noisy(args):
+        np.array([1e308]) * 10  # overflow: a RuntimeWarning
+        raise cli.CliError("the one line")
+
+    monkeypatch.setattr(cli, "cmd_export_spice", noisy)
+    with np.errstate(over="warn"), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        msg = fails(capsys, ["export-spice", "x.cir", "-o", tmp_path / "y.cir"])
+    assert msg == "the one line"
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
