@@ -89,11 +89,20 @@ def _fmt(x: float) -> str:
 
 # ---- netlist commands ---------------------------------------------------------
 
-def _load_circuit(path: str):
+def _parse_nonempty(path: str):
+    from .errors import Location
     from .netlist import parse_file
-    from .topology import check
 
     circuit = parse_file(path)
+    if len(circuit) == 0:  # an empty file, a title only, or everything commented out
+        raise CliError("the netlist has no elements", Location(path))
+    return circuit
+
+
+def _load_circuit(path: str):
+    from .topology import check
+
+    circuit = _parse_nonempty(path)
     check(circuit)
     return circuit
 
@@ -107,10 +116,9 @@ def _load_solvable(path: str):
     parts, current-source cut-sets, with their messages); every other circuit gets the
     full topology check, matrix rank included.
     """
-    from .netlist import parse_file
     from .topology import check
 
-    circuit = parse_file(path)
+    circuit = _parse_nonempty(path)
     check(circuit, matrix=False)
     form = None
     if circuit.is_lossless():

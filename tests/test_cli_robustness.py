@@ -276,3 +276,15 @@ def test_numpy_runtime_warnings_stay_off_stderr(tmp_path, capsys, monkeypatch):
         msg = fails(capsys, ["export-spice", "x.cir", "-o", tmp_path / "y.cir"])
     assert msg == "the one line"
     assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
+
+
+@pytest.mark.parametrize("text", ["", "only a title\n", "title\n* R1 a 0 1\n.end\n", "\ufeff"])
+@pytest.mark.parametrize("cmd", ["sweep", "resonances", "export-spice"])
+def test_netlist_without_elements(tmp_path, capsys, text, cmd):
+    # sweep wrote a lone frequency column, resonances "0 resonances", export-spice a deck
+    p = deck(tmp_path, text)
+    out = tmp_path / "out.cir"
+    msg = fails(capsys, [cmd, p, "--start" if cmd != "export-spice" else "-o",
+                         "1" if cmd != "export-spice" else out]
+                + (["--stop", "2"] if cmd != "export-spice" else []))
+    assert msg == f"{p}: the netlist has no elements" and not out.exists()
