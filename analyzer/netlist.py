@@ -488,7 +488,9 @@ class _Builder:
         if tok.kind == "word":
             try:
                 return parse_value(tok.text)
-            except NetlistError:
+            except NetlistError as exc:
+                if exc.message.startswith("number out of range"):
+                    raise NetlistError(f"{what}: {exc.message}", line.loc) from None
                 hint = f" (use {{{tok.text}}} for a parameter)" if _IDENT_RE.match(tok.text) else ""
                 raise NetlistError(
                     f"{what}: expected a number or {{expression}}, got {tok.text!r}{hint}", line.loc

@@ -288,3 +288,9 @@ def test_netlist_without_elements(tmp_path, capsys, text, cmd):
                          "1" if cmd != "export-spice" else out]
                 + (["--stop", "2"] if cmd != "export-spice" else []))
     assert msg == f"{p}: the netlist has no elements" and not out.exists()
+
+
+def test_number_beyond_a_double_says_so(tmp_path, capsys):
+    p = deck(tmp_path, "t\nI1 0 a AC 1\nR1 a 0 1e400\n")
+    assert fails(capsys, ["sweep", p, "--start", "1", "--stop", "2"]) == \
+        f"{p}:3: R1: resistance: number out of range '1e400'"
