@@ -408,7 +408,7 @@ def ac_point_count(spacing: str, points: int, fstart: float, fstop: float) -> in
     if spacing == "lin":
         if fstart < 0:
             raise NetlistError(f"start frequency must be >= 0, got {fstart:g} Hz")
-        count = int(points)
+        count = int(min(points, 2 * MAX_POINTS + 1))
     else:
         if fstart <= 0:
             raise NetlistError(f"{spacing} sweep needs a positive start frequency, got {fstart:g} Hz")
@@ -420,8 +420,8 @@ def ac_point_count(spacing: str, points: int, fstart: float, fstop: float) -> in
             reach = math.log10(limit) - math.log10(fstart)
             count = int(math.floor(min(reach * steps / span, 2.0 * MAX_POINTS))) + 1
     if count > MAX_POINTS:
-        raise NetlistError(f"{count if count <= 2 * MAX_POINTS else 'over ' + str(2 * MAX_POINTS)} "
-                           f"frequency points: at most {MAX_POINTS} are supported")
+        many = f"more than {2 * MAX_POINTS}" if count > 2 * MAX_POINTS else str(count)
+        raise NetlistError(f"{many} frequency points: at most {MAX_POINTS} are supported")
     return count
 
 

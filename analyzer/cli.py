@@ -489,6 +489,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _point_count(text: str) -> int:
+    """A number of frequency points: 1 .. MAX_POINTS."""
+    from .circuit import MAX_POINTS
+
+    value = _positive_int(text)
+    if value > MAX_POINTS:
+        raise argparse.ArgumentTypeError(f"at most {MAX_POINTS} frequency points: {text!r}")
+    return value
+
+
 def _frequency(text: str) -> float:
     from .netlist import parse_value
 
@@ -533,7 +543,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="compile a beam / sprung-mass model (TOML) into its analog netlist")
     b.add_argument("model")
     b.add_argument("-o", "--output", metavar="NETLIST", help="default: stdout")
-    b.add_argument("--points", type=_positive_int, default=2000,
+    b.add_argument("--points", type=_point_count, default=2000,
                    help="points of the netlist's .ac lin line (default 2000)")
     b.set_defaults(func=cmd_build)
 
@@ -556,7 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--station", type=int, required=True, metavar="N", help="station driven, 0..N")
     q.add_argument("--max-cpm", type=float, default=None,
                    help="top of the frequency axis, cpm (default: past the 6th bare-beam mode and every f0)")
-    q.add_argument("--points", type=_positive_int, default=2000, help="frequency points (default 2000)")
+    q.add_argument("--points", type=_point_count, default=2000, help="frequency points (default 2000)")
     q.add_argument("--json", action="store_true", help="JSON output: curves and intersections")
     q.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
     q.add_argument("--plot", metavar="FILE.png", help="receptance and effective-mass figure")

@@ -294,3 +294,16 @@ def test_number_beyond_a_double_says_so(tmp_path, capsys):
     p = deck(tmp_path, "t\nI1 0 a AC 1\nR1 a 0 1e400\n")
     assert fails(capsys, ["sweep", p, "--start", "1", "--stop", "2"]) == \
         f"{p}:3: R1: resistance: number out of range '1e400'"
+
+
+@pytest.mark.parametrize("cmd", [["build", "-o", "OUT"], ["response", "--station", "10"]])
+def test_model_commands_bound_their_points(tmp_path, capsys, cmd):
+    # build wrote an .ac line that sweep then refused; response ran for ever
+    argv = [cmd[0], str(ROOT / "models" / "gopher_uniform.toml"),
+            *[str(tmp_path / "b.cir") if a == "OUT" else a for a in cmd[1:]], "--points", "10000000"]
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "at most 1000000 frequency points" in err
+    assert not (tmp_path / "b.cir").exists()
