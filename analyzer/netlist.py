@@ -548,6 +548,8 @@ class _Builder:
         if handler is not None:
             _check_name(name, "element name", line, name)
         if handler is None:
+            if not name.isprintable():  # keep control characters out of the message
+                raise NetlistError(f"unknown element {name!r}", line.loc)
             if letter in _NONLINEAR:
                 raise NetlistError(
                     f"{name}: {_NONLINEAR[letter]} ({letter}) elements are non-linear "
@@ -574,7 +576,9 @@ class _Builder:
         elif head == ".lib":
             raise NetlistError(".lib is not supported (use .include)", line.loc)
         else:
-            raise NetlistError(f"unsupported dot-command {line.toks[0].text}", line.loc)
+            word = line.toks[0].text
+            raise NetlistError(f"unsupported dot-command {word if word.isprintable() else repr(word)}",
+                               line.loc)
 
     def ac_line(self, line: _Line, ctx: _Ctx) -> None:
         args = line.toks[1:]

@@ -307,3 +307,66 @@ def test_model_commands_bound_their_points(tmp_path, capsys, cmd):
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "at most 1000000 frequency points" in err
     assert not (tmp_path / "b.cir").exists()
+
+
+# ---- a small seeded fuzz of the shipped decks -------------------------------------------------
+
+_SNIPPETS = [
+    "R1 a 0 1", "K1 L1 L9 0.5", "Vx a 0 AC 1 45", "E1 a 0 b 0 2", "F1 a 0 V1 2", "H1 a 0 R1 1",
+    "N9 a 0 b 0 2", ".param x={x}", ".param y=1/0", "X1 a b nosuch", ".subckt s a b", ".ends",
+    ".ac lin 10 0 0", ".ac dec 10 0 10", "+ 1", "R2 a 0 {1e308*10}", "C2 a 0 1e-320", "R3 a a 1",
+    "V2 a a 0", "N1 a 0 a 0 1", ".include .", "Rf a 0 {" + "(" * 300 + "1" + ")" * 300 + "}",
+    "Rg a 0 '1", "Rh a 0 {1", "Vs a 0 SIN(0 1 1k", "R4 a v) 1", "* page \x0c break", "\x00",
+]
+_TOKENS = ["0", "-1", "1e400", "nan", "{x}", "1e-320", "1e308", "gnd", "V1", "L1", "{1/0}", "=", "''"]
+
+
+def _mutants(seed: int, n: int):
+    import random
+
+    rng = random.Random(seed)
+    decks = [(ROOT / "netlists" / f).read_text()
+             for f in ("rlc_series.cir", "transformer_load.cir", "ladder_lc.cir")]
+    for _ in range(n):
+        lines = rng.choice(decks).splitlines()
+        for _ in range(rng.randint(1, 3)):
+            i = rng.randrange(len(lines) + 1)
+            op = rng.random()
+            if op < 0.4:
+                lines.insert(i, rng.choice(_SNIPPETS))
+            elif op < 0.6 and lines:
+                del lines[min(i, len(lines) - 1)]
+            elif lines:
+                j = min(i, len(lines) - 1)
+                toks = lines[j].split()
+                if toks:
+                    toks[rng.randrange(len(toks))] = rng.choice(_TOKENS)
+                    lines[j] = " ".join(toks)
+        yield "\n".join(lines) + "\n"
+
+
+def test_seeded_fuzz_of_shipped_decks(tmp_path, capsys):
+    p = tmp_path / "fz.cir"
+    out = tmp_path / "out"
+    out.mkdir()
+    commands = [["sweep", "--start", "1", "--stop", "1e5", "--points", "5", "-o", str(out / "x.csv")],
+                ["export-spice", "-o", str(out / "x.cir")],
+                ["resonances", "--start", "10", "--stop", "1e5", "-o", str(out / "x.txt")]]
+    for k, text in enumerate(_mutants(2024, 45)):
+        p.write_text(text)
+        for f in out.iterdir():
+            f.unlink()
+        cmd = commands[k % len(commands)]
+        rc = main([cmd[0], str(p), *cmd[1:]])
+        err = capsys.readouterr().err
+        assert rc in (0, 2), text
+        if rc == 2:
+            assert len(err.splitlines()) == 1, (text, err)
+            assert not any(out.iterdir()), text
+
+
+@pytest.mark.parametrize("line, msg", [("\x00 a 0 1", "unknown element '\\x00'"),
+                                       (".fo\x1bo", "unsupported dot-command '.fo\\x1bo'")])
+def test_control_characters_stay_out_of_messages(tmp_path, capsys, line, msg):
+    p = deck(tmp_path, f"t\nI1 0 a AC 1\nR1 a 0 1\n{line}\n")
+    assert fails(capsys, ["sweep", p, "--start", "1", "--stop", "2"]) == f"{p}:4: {msg}"
