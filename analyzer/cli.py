@@ -605,6 +605,17 @@ def _check_outputs(args) -> None:
         raise CliError(f"-o and --plot name the same file {outputs[0][1]}")
 
 
+def _located(exc: AnalyzerError, args) -> str:
+    """The message, prefixed with the input file when the error names no place itself."""
+    text = str(exc)
+    if exc.location is not None or isinstance(exc, CliError):
+        return text
+    source = getattr(args, "model", None) or getattr(args, "netlist", None)
+    if source is None or text.startswith(f"{source}:"):
+        return text
+    return f"{source}: {text}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -617,7 +628,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             func(args)
     except AnalyzerError as exc:
-        print(str(exc), file=sys.stderr)
+        print(_located(exc, args), file=sys.stderr)
         return EXIT_USAGE
     except OSError as exc:
         name = exc.filename if exc.filename is not None else ""

@@ -128,3 +128,13 @@ def test_export_spice_round_trip(tmp_path):
     assert main(["export-spice", str(NETLISTS / "beam20.cir"), "-o", str(out)]) == 0
     text = out.read_text().lower()
     assert "\ne" in text and "\nf" in text and ".end" in text
+
+
+def test_model_error_without_a_line_names_the_model_file(tmp_path):
+    """A model outside the exact method's reach: the message still starts with FILE:."""
+    model = tmp_path / "table.toml"
+    model.write_text('title = "t"\n[beam]\nlength = 30.0\nmasses = [1.0, 2.0, 2.0, 1.0]\n'
+                     'bending_flexibility = [1e-9, 1e-9]\n')
+    r = run("modes", model, "--method", "exact")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.startswith(f"{model}: "), r.stderr
