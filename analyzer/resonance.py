@@ -27,7 +27,7 @@ Method (:func:`find_resonances`):
    (``g = det A / Π(s − s_k)``), so that ``g`` winds only around what QZ missed (a
    zero) or invented (a pole) and the contour is cheap to follow. For lossless LC +
    ideal-transformer networks the exact Sturm count of :mod:`analyzer.reciprocal` is
-   used instead (see :func:`_reciprocal_counter`, the marked hook). A count that
+   used instead (see :func:`_reciprocal_counter`). A count that
    disagrees with the eigen-analysis is reported in ``warnings``.
 
 3. **Refinement**: two-sided (block) Rayleigh-quotient iteration on the pencil with
@@ -422,29 +422,14 @@ def _winding_count(p: _Pencil, vertices: Sequence[complex], known: np.ndarray | 
 
 
 def _reciprocal_counter(circuit: Circuit) -> Callable[[float, float], int] | None:
-    """HOOK — exact eigenvalue count for lossless LC + ideal-transformer networks.
+    """Exact eigenvalue count for lossless LC + ideal-transformer networks.
 
-    :mod:`analyzer.reciprocal` (written separately) offers ``reciprocal_form(circuit)``
-    (None when the circuit is not a lossless reciprocal network), an object whose
-    ``count_below(f_hz)`` is the exact number of natural frequencies below ``f_hz``
-    (Hz, rigid-body modes included) by a Sturm/inertia count. Returns
-    ``count(w1, w2)``: the number of natural frequencies in ``[w1, w2)`` (rad/s), or
-    None when the module or the form is unavailable (the argument principle is used).
+    Returns ``count(w1, w2)``: the number of natural frequencies in ``[w1, w2)``
+    (rad/s) by the Sturm/inertia count of :meth:`ReciprocalForm.count_below`, or None
+    when the circuit has no reciprocal form (the argument principle is used then).
     """
-    if not circuit.is_lossless():
-        return None
-    try:
-        from . import reciprocal
-    except ImportError:
-        return None
-    make = getattr(reciprocal, "reciprocal_form", None)
-    if make is None:
-        return None
-    try:
-        form = make(circuit)
-    except (AnalyzerError, NotImplementedError, ValueError, TypeError, np.linalg.LinAlgError):
-        return None
-    if form is None or not hasattr(form, "count_below"):
+    form = _reciprocal_form_of(circuit)
+    if form is None:
         return None
 
     def count(w1: float, w2: float) -> int:
@@ -1097,12 +1082,11 @@ def _reciprocal_form_of(circuit: Circuit):
     """The :mod:`analyzer.reciprocal` form of a lossless circuit, or None."""
     if not circuit.is_lossless():
         return None
-    try:
-        from .reciprocal import reciprocal_form
+    from .reciprocal import reciprocal_form
 
+    try:
         return reciprocal_form(circuit)
-    except (ImportError, AnalyzerError, NotImplementedError, ValueError, TypeError,
-            np.linalg.LinAlgError):
+    except (AnalyzerError, NotImplementedError, ValueError, TypeError, np.linalg.LinAlgError):
         return None
 
 

@@ -81,11 +81,9 @@ def sweep_voltages(circuit: Circuit, frequency_hz: np.ndarray, probes: list[str]
     """
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     if form is None and circuit.is_lossless():
-        try:
-            from .reciprocal import reciprocal_form
-        except ImportError:  # fast path not available
-            reciprocal_form = None
-        form = reciprocal_form(circuit) if reciprocal_form is not None else None
+        from .reciprocal import reciprocal_form
+
+        form = reciprocal_form(circuit)
     if form is not None:
         return form.sweep(f, probes)
     result = sweep(circuit, f)

@@ -7,7 +7,6 @@
 """
 from __future__ import annotations
 
-import inspect
 import math
 
 from ..errors import ModelError
@@ -58,18 +57,14 @@ def analog_band_hz(model: Model, max_cpm: float | None = None) -> tuple[float, f
 
 def analog_modes(model: Model, max_cpm: float | None = None, drive_station: int = 0) -> list[Mode]:
     """The ``analog`` method: circuit emulation through the circuit core."""
-    try:
-        from ..resonance import find_resonances
-    except ImportError as exc:  # pragma: no cover - depends on the circuit core
-        raise ModelError(f"method analog: the circuit core's resonance finder is unavailable ({exc})") from None
+    from ..resonance import find_resonances
+
     compiled = compile_model(model, drive_station=drive_station)
     fmin, fmax = analog_band_hz(model, max_cpm)
     if fmax <= fmin:  # max_cpm far below the first elastic mode: nothing to list (as lumped)
         return []
-    kwargs = {}
-    if "points" in inspect.signature(find_resonances).parameters:
-        kwargs["points"] = BENCH_POINTS  # the bench sweep only flags excitation; keep it short
-    result = find_resonances(compiled.circuit, fmin, fmax, **kwargs)
+    # the bench sweep only flags excitation; keep it short
+    result = find_resonances(compiled.circuit, fmin, fmax, points=BENCH_POINTS)
     return modes_from_resonances(compiled, result.resonances, max_cpm=max_cpm)
 
 
