@@ -81,6 +81,8 @@ DENSE_SWEEP_N = 120
 #: modal superposition for sweeps when n <= MODAL_N and points >= MODAL_POINTS_PER_DOF * n
 MODAL_N = 200
 MODAL_POINTS_PER_DOF = 2
+#: sweeps of at least this many points of a big network try the modal split
+SPLIT_MIN_POINTS = 200
 #: largest half-bandwidth of H for which the LAPACK banded solver is used per point
 BAND_MAX = 64
 #: at most this many eigenvalues per shift-invert Lanczos run (spectrum slicing)
@@ -434,6 +436,8 @@ class ReciprocalForm:
         self._build_h()
         self._modal_cache = None
         self._dense_cache = None
+        #: the sweep method the last :meth:`sweep` call used ("direct", "modal", "split")
+        self.last_sweep_method: str | None = None
         #: injected node currents i (A), (n_nodes,) complex (set by reciprocal_form)
         self.injection: np.ndarray | None = None
         #: the form proves the circuit's MNA pencil regular (set by reciprocal_form)
@@ -889,8 +893,11 @@ class ReciprocalForm:
         Returns (F, P) complex for ``probes`` (node names; default every node, in
         ``nodes`` order). ``method``: ``"direct"`` solves H(ω) at each point (LAPACK
         banded LU, or one batched dense solve for small circuits), ``"modal"``
-        superposes the full set of modes (exact, O(F·modes·P)), ``"auto"`` picks
-        modal for long sweeps of small circuits.
+        superposes the full set of modes (exact, O(F·modes·P)), ``"split"`` the modes
+        near the band plus an interpolated remainder (:mod:`analyzer.modal`; it falls
+        back to direct when it would not pay or does not verify), ``"auto"`` picks
+        modal for long sweeps of small circuits, split for long sweeps of big ones.
+        ``last_sweep_method`` records what ran.
         """
         f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
         omega = 2 * math.pi * f
@@ -904,14 +911,33 @@ class ReciprocalForm:
         if dc.any():
             self._check_dc()  # v = jω·x = 0 when K is nonsingular
         ac = ~dc
+        if method not in ("auto", "direct", "modal", "split"):
+            raise ValueError(f"method must be 'auto', 'direct', 'modal' or 'split', got {method!r}")
         if method == "auto":
-            method = "modal" if (self.n <= MODAL_N and f.size >= MODAL_POINTS_PER_DOF * self.n) else "direct"
+            if self.n <= MODAL_N and f.size >= MODAL_POINTS_PER_DOF * self.n:
+                method = "modal"
+            elif self.n + self.n_l > DENSE_SWEEP_N and f.size >= SPLIT_MIN_POINTS:
+                method = "split"
+            else:
+                method = "direct"
+        self.last_sweep_method = method
+        if method == "split":
+            from .modal import split_sweep
+
+            w = omega[ac]
+            q = split_sweep(self, w, Tp) if w.size else None
+            if q is not None:
+                out[ac] = (1j * w)[:, None] * q
+                return self._finite(out, f)
+            method = self.last_sweep_method = "direct"
         if method == "modal":
             out[ac] = self._sweep_modal(omega[ac], Tp)
-        elif method == "direct":
-            out[ac] = self._sweep_direct(omega[ac], Tp)
         else:
-            raise ValueError(f"method must be 'auto', 'direct' or 'modal', got {method!r}")
+            out[ac] = self._sweep_direct(omega[ac], Tp)
+        return self._finite(out, f)
+
+    @staticmethod
+    def _finite(out: np.ndarray, f: np.ndarray) -> np.ndarray:
         if not np.all(np.isfinite(out)):
             bad = np.argmax(~np.all(np.isfinite(out), axis=1))
             raise SingularCircuitError(f"the circuit is singular at {f[bad]:.6g} Hz (a resonance)")
@@ -927,35 +953,50 @@ class ReciprocalForm:
                 "the circuit is singular at 0 Hz (a free, rigid-body mode of the network)"
             ) from None
 
-    def _rhs(self) -> np.ndarray:
-        """Right-hand side [0; −Tᵀi] in H order, as two real columns (re, im): (N_H, 2)."""
+    def _rhs(self, f: np.ndarray | None = None) -> np.ndarray:
+        """Right-hand side [0; −f] in H order (f: DOF forces (n,), default Tᵀi), as two
+        real columns (re, im): (N_H, 2)."""
+        f = self.load if f is None else f
         b = np.zeros((self.n + self.n_l, 2))
-        b[self._q_pos, 0] = -self.load.real
-        b[self._q_pos, 1] = -self.load.imag
+        b[self._q_pos, 0] = -f.real
+        b[self._q_pos, 1] = -np.imag(f)
         return b
 
     def _sweep_direct(self, omega: np.ndarray, Tp: sp.csr_matrix) -> np.ndarray:
         """Solve H(ω)·[y; z] = [0; −Tᵀi] at every ω; z = ω·q, v = j·T·z.  (F, P) complex."""
-        nh, F = self.n + self.n_l, omega.size
+        F = omega.size
         b = self._rhs()
         TpT = Tp.T.tocsr()  # (n, P)
         out = np.empty((F, Tp.shape[0]), dtype=complex)
+        nh = self.n + self.n_l
+        per_point = 8 * nh * nh if nh <= DENSE_SWEEP_N else 16 * self.n
+        batch = max(1, _BATCH_BYTES // per_point)
+        for s in range(0, F, batch):
+            w = omega[s:s + batch]
+            z = self._z_rows(w, b)
+            out[s:s + w.size] = 1j * np.asarray(z @ TpT)
+        return out
+
+    def _z_rows(self, omega: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """z = ω·(K − ω²M)⁻¹·f at each ω of ``omega`` (f,) rad/s: (f, n), real or complex.
+
+        ``b`` is the right-hand side [0; −f] in H order as two real columns (re, im),
+        (N_H, 2). Small H: one batched dense solve; narrow band: LAPACK ``dgbsv`` per
+        point (one real column for a real drive); else a sparse LU per point.
+        """
+        nh, n = self.n + self.n_l, self.n
+        qpos = self._q_pos
+        real = not np.any(b[:, 1])  # the usual drive: real phasors, one right-hand side
         if nh <= DENSE_SWEEP_N:
             H0, H1 = self._H0.toarray(), self._H1.toarray()
-            batch = max(1, _BATCH_BYTES // (8 * nh * nh))
-            for s in range(0, F, batch):
-                w = omega[s:s + batch]
-                A = H0[None] + w[:, None, None] * H1[None]
-                try:
-                    z = np.linalg.solve(A, np.broadcast_to(b, (w.size,) + b.shape))
-                except np.linalg.LinAlgError:
-                    raise SingularCircuitError("the circuit is singular at a sweep frequency "
-                                               "(exactly a resonance)") from None
-                zq = z[:, self._q_pos, 0] + 1j * z[:, self._q_pos, 1]  # (f, n)
-                out[s:s + batch] = 1j * np.asarray(TpT.T @ zq.T).T
-            return out
-        batch = max(1, _BATCH_BYTES // (16 * self.n))
-        zq = np.empty((min(batch, F), self.n), dtype=complex)
+            A = H0[None] + omega[:, None, None] * H1[None]
+            try:
+                z = np.linalg.solve(A, np.broadcast_to(b, (omega.size,) + b.shape))
+            except np.linalg.LinAlgError:
+                raise SingularCircuitError("the circuit is singular at a sweep frequency "
+                                           "(exactly a resonance)") from None
+            return z[:, qpos, 0] if real else z[:, qpos, 0] + 1j * z[:, qpos, 1]
+        out = np.empty((omega.size, n), dtype=float if real else complex)
         if self._hbw <= BAND_MAX:
             from scipy.linalg.lapack import dgbsv
 
@@ -964,40 +1005,25 @@ class ReciprocalForm:
             ab0, ab1 = self._ab
             kl = self._hbw
             buf = np.empty_like(ab0, order="F")
-            real = not np.any(b[:, 1])  # the usual drive: real phasors, one right-hand side
             rhs = np.ascontiguousarray(b[:, 0]) if real else np.asfortranarray(b)
-            zr = np.empty((min(batch, F), self.n)) if real else None
-            qpos = self._q_pos
-            for s in range(0, F, batch):
-                w = omega[s:s + batch]
-                for i, wi in enumerate(w):
-                    np.multiply(ab1, wi, out=buf)
-                    buf += ab0
-                    _, _, x, info = dgbsv(kl, kl, buf, rhs, overwrite_ab=1)
-                    if info != 0:
-                        raise SingularCircuitError(
-                            f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)")
-                    if real:
-                        zr[i] = x[qpos]
-                    else:
-                        zq[i] = x[qpos, 0] + 1j * x[qpos, 1]
-                if real:
-                    out[s:s + w.size] = 1j * np.asarray(zr[:w.size] @ TpT)
-                else:
-                    out[s:s + w.size] = 1j * (zq[:w.size] @ TpT)
+            for i, wi in enumerate(omega):
+                np.multiply(ab1, wi, out=buf)
+                buf += ab0
+                _, _, x, info = dgbsv(kl, kl, buf, rhs, overwrite_ab=1)
+                if info != 0:
+                    raise SingularCircuitError(
+                        f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)")
+                out[i] = x[qpos] if real else x[qpos, 0] + 1j * x[qpos, 1]
             return out
         from scipy.sparse.linalg import splu
 
-        for s in range(0, F, batch):
-            w = omega[s:s + batch]
-            for i, wi in enumerate(w):
-                try:
-                    x = splu(self._H(wi)).solve(b)
-                except RuntimeError:
-                    raise SingularCircuitError(
-                        f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)") from None
-                zq[i] = x[self._q_pos, 0] + 1j * x[self._q_pos, 1]
-            out[s:s + w.size] = 1j * (zq[:w.size] @ TpT)
+        for i, wi in enumerate(omega):
+            try:
+                x = splu(self._H(wi)).solve(b)
+            except RuntimeError:
+                raise SingularCircuitError(
+                    f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)") from None
+            out[i] = x[qpos, 0] if real else x[qpos, 0] + 1j * x[qpos, 1]
         return out
 
     def _sweep_modal(self, omega: np.ndarray, Tp: sp.csr_matrix) -> np.ndarray:
