@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 from typing import Callable, Mapping
 
 from .errors import NetlistError
@@ -92,12 +91,19 @@ def parse_number(text: str, pos: int = 0) -> tuple[float, int] | None:
 # tokenizer
 
 
-@dataclass(frozen=True)
 class _Token:
-    kind: str  # "num", "name", "op", "end"
-    text: str
-    col: int  # 1-based column in the expression text
-    value: float = 0.0
+    """One token of an expression (immutable by convention)."""
+
+    __slots__ = ("kind", "text", "col", "value")
+
+    def __init__(self, kind: str, text: str, col: int, value: float = 0.0) -> None:
+        self.kind = kind  # "num", "name", "op", "end"
+        self.text = text
+        self.col = col  # 1-based column in the expression text
+        self.value = value
+
+    def __repr__(self) -> str:
+        return f"_Token({self.kind!r}, {self.text!r}, {self.col!r}, {self.value!r})"
 
 
 _DIGITS = frozenset("0123456789")
@@ -332,6 +338,35 @@ def evaluate(text: str, params: Mapping[str, float]) -> float:
     """
     if any(k != k.lower() for k in params):
         params = {k.lower(): v for k, v in params.items()}
+    return evaluate_lower(text, params)
+
+
+_FLOAT_CHARS = "0123456789.eE+-"
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")  # what _tokenize reads as one name
+
+
+def evaluate_lower(text: str, params: Mapping[str, float]) -> float:
+    """:func:`evaluate` for ``params`` whose names are all lower-case already."""
+    # fast paths, for what an expression most often is (each gives the value the
+    # parser would; anything else, or any doubt, goes to the parser):
+    if not text.strip(_FLOAT_CHARS):
+        # a signed number without a suffix: float() reads exactly the strings of
+        # these characters that the tokenizer reads as one number (after a sign)
+        try:
+            value = float(text)
+        except ValueError:
+            pass
+        else:
+            if value - value == 0.0:  # finite
+                return value
+    elif _NAME_RE.match(text):  # a lone parameter name or constant
+        key = text.lower()
+        if key in _CONSTANTS:
+            return _CONSTANTS[key]
+        if key in params:
+            value = float(params[key])
+            if value - value == 0.0:
+                return value
     value = _Parser(text, params).parse()
     if not math.isfinite(value):
         raise NetlistError(f"expression {text!r} is not finite ({value!r})")

@@ -56,20 +56,20 @@ Dialect (standard SPICE unless marked *ours*):
 """
 from __future__ import annotations
 
+import gc
 import math
 import os
 import re
-from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Mapping
+from typing import Mapping
 
 from .circuit import (
     AcSpec, CCCS, CCVS, Capacitor, Circuit, Coupling, CurrentSource, Element,
     IdealTransformer, Inductor, Resistor, VCCS, VCVS, VoltageSource, ac_point_count, canonical_node,
 )
 from .errors import Location, NetlistError
-from .expr import RESERVED_NAMES, evaluate, parse_number
+from .expr import RESERVED_NAMES, evaluate_lower, parse_number
 
 __all__ = ["parse", "parse_file", "parse_value", "write"]
 
@@ -77,6 +77,9 @@ __all__ = ["parse", "parse_file", "parse_value", "write"]
 #: subcircuit instances (``X`` inside ``X``): far beyond any real deck, and an
 #: error message rather than Python's recursion limit
 MAX_NESTING = 50
+
+_FLOAT_CHARS = "0123456789.eE+-"
+
 
 def parse_value(token: str) -> float:
     """Value of a SPICE number such as ``0.183uF``, ``10Meg``, ``-2.5e3``, ``1mil``.
@@ -86,6 +89,17 @@ def parse_value(token: str) -> float:
     ``f``=1e-15, ``mil``=25.4e-6. Letters after the suffix are ignored (units).
     The result is in the base unit of whatever the number means (ohm, farad, ...).
     """
+    # fast path: a token made only of "0-9 . e E + -" that float() reads is a number
+    # in exactly the grammar below, without a suffix (float's other forms, "inf",
+    # "nan", "1_000", blanks, non-ASCII digits, all contain another character)
+    if not token.strip(_FLOAT_CHARS):
+        try:
+            value = float(token)
+        except ValueError:
+            pass
+        else:
+            if value - value == 0.0:  # finite
+                return value
     text = token.strip()
     sign = 1.0
     if text[:1] in ("+", "-"):
@@ -103,22 +117,62 @@ def parse_value(token: str) -> float:
 # stage 1: physical lines -> logical lines (comments, continuations, includes)
 
 
-@dataclass(frozen=True)
 class _Tok:
-    text: str  # for "expr": the expression without its braces/quotes
-    kind: str  # "word", "expr" or "="
-    col: int  # 0-based offset in the logical line text
+    """One token of a logical line (immutable by convention)."""
+
+    __slots__ = ("text", "kind", "col")
+
+    def __init__(self, text: str, kind: str, col: int) -> None:
+        self.text = text  # for "expr": the expression without its braces/quotes
+        self.kind = kind  # "word", "expr" or "="
+        self.col = col  # 0-based offset in the logical line text
+
+    def __repr__(self) -> str:
+        return f"_Tok({self.text!r}, {self.kind!r}, {self.col!r})"
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, _Tok):
+            return NotImplemented
+        return (self.text, self.kind, self.col) == (other.text, other.kind, other.col)
+
+    def __hash__(self) -> int:
+        return hash((self.text, self.kind, self.col))
 
 
-@dataclass
 class _Line:
-    text: str
-    loc: Location
-    toks: list[_Tok] = field(default_factory=list)
+    """A logical line. A *plain* line (no ``= , { ' (``: the common element line)
+    keeps its blank-separated ``words`` and builds its tokens only when asked;
+    any other line is tokenized when read (so that its syntax errors come in
+    reading order)."""
+
+    __slots__ = ("text", "loc", "words", "safe", "expr", "_toks", "_head")
+
+    def __init__(self, text: str, loc: Location, toks: list[_Tok] | None = None,
+                 words: list[str] | None = None, safe: bool = False) -> None:
+        self.text = text
+        self.loc = loc
+        self.words = words  # plain line: text.split(), else None
+        #: the words are all names _check_name accepts (no reserved or control characters),
+        #: but for the last one when ``expr``: a line whose tokens are words and a last
+        #: ``{expr}`` (which ``words`` has without its braces)
+        self.safe = safe
+        self.expr = False
+        self._toks = toks
+        self._head = words[0].lower() if words else (toks[0].text.lower() if toks else None)
+
+    @property
+    def toks(self) -> list[_Tok]:
+        toks = self._toks
+        if toks is None:  # a plain line: blank-separated words only
+            toks = self._toks = [_Tok(m.group(), "word", m.start()) for m in _WORD_RE.finditer(self.text)]
+        return toks
 
     @property
     def head(self) -> str:
-        return self.toks[0].text.lower()
+        head = self._head
+        if head is None:  # (an IndexError for a line of only commas, as before)
+            head = self._head = self.toks[0].text.lower()
+        return head
 
     def rest_after(self, tok: _Tok) -> str:
         return self.text[tok.col:].strip()
@@ -134,6 +188,9 @@ def _strip_comment(raw: str) -> str:
 
 _SPECIAL_RE = re.compile(r"[=,{'(]")
 _WORD_RE = re.compile(r"\S+")
+#: a line without any of these is plain (_SPECIAL_RE) and its words are names that
+#: _check_name accepts, as long as they are printable ("$" is excluded for simplicity)
+_RESERVED_RE = re.compile(r"[=,{'()}\";$]")
 
 
 def _tokenize(text: str, loc: Location) -> list[_Tok]:
@@ -152,6 +209,11 @@ def _tokenize(text: str, loc: Location) -> list[_Tok]:
             toks.append(_Tok("=", "=", i))
             i += 1
         elif ch == "{":
+            j = text.find("}", i + 1)
+            if j > 0 and text.find("{", i + 1, j) < 0:  # not nested: the first "}" closes it
+                toks.append(_Tok(text[i + 1 : j].strip(), "expr", i))
+                i = j + 1
+                continue
             depth, j = 0, i
             while j < n:
                 if text[j] == "{":
@@ -172,6 +234,12 @@ def _tokenize(text: str, loc: Location) -> list[_Tok]:
             toks.append(_Tok(text[i + 1 : j].strip(), "expr", i))
             i = j + 1
         else:
+            m = _WORD_STOP_RE.search(text, i)
+            if m is None or text[m.start()] != "(":  # no "(" group: the word ends at the stop
+                j = m.start() if m is not None else n
+                toks.append(_Tok(text[i:j], "word", i))
+                i = j
+                continue
             j, depth = i, 0
             while j < n:
                 c = text[j]
@@ -187,6 +255,9 @@ def _tokenize(text: str, loc: Location) -> list[_Tok]:
             toks.append(_Tok(text[i:j], "word", i))
             i = j
     return toks
+
+
+_WORD_STOP_RE = re.compile(r"[\s,={'(]")  # what ends a word outside "(...)", and "("
 
 
 _NEWLINE_RE = re.compile(r"\r\n|\r|\n")
@@ -212,54 +283,73 @@ class _Reader:
     def read(self, text: str, filename: str | None, *, has_title: bool,
              stack: tuple[str, ...]) -> str:
         title = ""
-        current: _Line | None = None
+        current: str | None = None  # text of the logical line being continued ...
+        current_no = 0  # ... and its first physical line
         control: Location | None = None  # inside .control, started here
 
-        def flush() -> None:
-            nonlocal current
-            if current is not None:
-                self._logical(current, filename, stack)
-                current = None
-
         for lineno, raw in enumerate(_lines(text), start=1):
-            loc = Location(filename, lineno)
             if has_title and lineno == 1:
                 title = raw.strip()
                 continue
-            stripped = _strip_comment(raw).strip()
-            first = stripped.split(None, 1)[0].lower() if stripped else ""
+            if ";" in raw or "$" in raw:
+                raw = _strip_comment(raw)
+            stripped = raw.strip()
+            # only a line starting with "." can be .end / .control / .endc (or .include)
+            lead = stripped[:1]
             if control is not None:
-                if first == ".endc":
+                if lead == "." and stripped.split(None, 1)[0].lower() == ".endc":
                     control = None
                 continue
-            if not stripped or stripped.startswith("*"):
+            if not lead or lead == "*":
                 continue
-            if stripped.startswith("+"):
+            if lead == "+":
                 if current is None:
-                    raise NetlistError("continuation line '+' with no line to continue", loc)
-                current.text += " " + stripped[1:]
+                    raise NetlistError("continuation line '+' with no line to continue",
+                                       Location(filename, lineno))
+                current += " " + stripped[1:]
                 continue
-            flush()
-            if first == ".end":
-                return title
-            if first == ".control":
-                control = loc
-                continue
-            if first == ".endc":
-                raise NetlistError(".endc without .control", loc)
-            current = _Line(stripped, loc)
-        flush()
+            if current is not None:
+                self._logical(current, Location(filename, current_no), filename, stack)
+                current = None
+            if lead == ".":
+                first = stripped.split(None, 1)[0].lower()
+                if first == ".end":
+                    return title
+                if first == ".control":
+                    control = Location(filename, lineno)
+                    continue
+                if first == ".endc":
+                    raise NetlistError(".endc without .control", Location(filename, lineno))
+            current, current_no = stripped, lineno
+        if current is not None:
+            self._logical(current, Location(filename, current_no), filename, stack)
         if control is not None:
             raise NetlistError(".control block without .endc", control)
         return title
 
-    def _logical(self, line: _Line, filename: str | None, stack: tuple[str, ...]) -> None:
-        words = line.text.split(None, 1)
-        if words[0].lower() in (".include", ".inc"):  # before tokenizing: paths are raw text
-            self._include(line, words[1].strip() if len(words) > 1 else "", filename, stack)
-            return
-        line.toks = _tokenize(line.text, line.loc)
-        self.lines.append(line)
+    def _logical(self, text: str, loc: Location, filename: str | None, stack: tuple[str, ...]) -> None:
+        if text[0] == ".":
+            words = text.split(None, 1)
+            if words[0].lower() in (".include", ".inc"):  # before tokenizing: paths are raw text
+                self._include(_Line(text, loc), words[1].strip() if len(words) > 1 else "",
+                              filename, stack)
+                return
+        if _RESERVED_RE.search(text) is None:
+            words = text.split()
+            safe = text.isprintable() or all(w.isprintable() for w in words)
+            self.lines.append(_Line(text, loc, None, words, safe))
+        elif _SPECIAL_RE.search(text) is None:
+            self.lines.append(_Line(text, loc, None, text.split()))
+        else:
+            toks = _tokenize(text, loc)
+            line = _Line(text, loc, toks)
+            # "R1 a b {expr}": the fast path takes an expression value too
+            if len(toks) > 1 and toks[-1].kind == "expr":
+                words = [t.text for t in toks]
+                if all(t.kind == "word" and _RESERVED_RE.search(t.text) is None and t.text.isprintable()
+                       for t in toks[:-1]):
+                    line.words, line.safe, line.expr = words, True, True
+            self.lines.append(line)
 
     def _include(self, line: _Line, arg: str, filename: str | None, stack: tuple[str, ...]) -> None:
         if len(arg) >= 2 and arg[0] == arg[-1] and arg[0] in "\"'":
@@ -312,6 +402,7 @@ class _Subckt:
     defaults: list[tuple[str, _Tok]]
     loc: Location
     body: _Block | None = None
+    local: frozenset[str] | None = None  # lower-case element names of body (cached)
 
 
 def _collect(lines: list[_Line], i: int, parent: _Block | None,
@@ -319,7 +410,8 @@ def _collect(lines: list[_Line], i: int, parent: _Block | None,
     block = _Block([], {}, parent)
     while i < len(lines):
         line = lines[i]
-        if line.head == ".subckt":
+        head = line.head
+        if head == ".subckt":
             sub = _subckt_header(line)
             if depth >= MAX_NESTING:
                 raise NetlistError(
@@ -331,7 +423,7 @@ def _collect(lines: list[_Line], i: int, parent: _Block | None,
                     f"subckt {sub.name!r} defined twice (first at {block.defs[key].loc})", line.loc)
             block.defs[key] = sub
             continue
-        if line.head == ".ends":
+        if head == ".ends":
             if opener is None:
                 raise NetlistError(".ends without .subckt", line.loc)
             if len(line.toks) > 1 and line.toks[1].text.lower() != opener.name.lower():
@@ -414,17 +506,6 @@ def _check_name(text: str, what: str, line: "_Line", elem: str) -> None:
                            f"control characters or = ( ) {{ }} , ; ' \")", line.loc)
 
 
-@contextmanager
-def _at(loc: Location) -> Iterator[None]:
-    """Give location-less NetlistErrors (from expr, canonical_node) a location."""
-    try:
-        yield
-    except NetlistError as exc:
-        if exc.location is None:
-            raise type(exc)(exc.message, loc) from None
-        raise
-
-
 @dataclass
 class _Ctx:
     block: _Block
@@ -433,6 +514,9 @@ class _Ctx:
     env: dict[str, float]
     stack: tuple[_Subckt, ...] = ()
     local: frozenset[str] = frozenset()  # lower-case element names of this body
+
+    def __post_init__(self) -> None:
+        self.prefix = f"{self.path.lower()}." if self.path else ""  # of internal nodes
 
     def node(self, tok: _Tok, line: _Line, elem: str) -> str:
         if tok.kind != "word":
@@ -443,7 +527,17 @@ class _Ctx:
         _check_name(tok.text, "node name", line, elem)
         if n in self.ports:
             return self.ports[n]
-        return f"{self.path.lower()}.{n}" if self.path else n
+        return self.prefix + n if self.path else n
+
+    def plain_node(self, word: str) -> str:
+        """:meth:`node` of a word of a safe plain line (nothing to check)."""
+        n = word.lower()  # (a word has no blanks to strip)
+        if n == "0" or n == "gnd":
+            return "0"
+        ports = self.ports
+        if n in ports:
+            return ports[n]
+        return self.prefix + n if self.path else n
 
     def name(self, local_name: str) -> str:
         return f"{local_name[0]}.{self.path}.{local_name}" if self.path else local_name
@@ -482,7 +576,7 @@ class _Builder:
         """Element value: a SPICE number or a braced expression."""
         if tok.kind == "expr":
             try:
-                return evaluate(tok.text, ctx.env)
+                return evaluate_lower(tok.text, ctx.env)
             except NetlistError as exc:
                 raise NetlistError(f"{what}: {exc.message}", line.loc) from None
         if tok.kind == "word":
@@ -502,7 +596,7 @@ class _Builder:
         if tok.kind not in ("expr", "word"):
             raise NetlistError(f"{what}: expected a value, got {line.rest_after(tok)!r}", line.loc)
         try:
-            return evaluate(tok.text, env)
+            return evaluate_lower(tok.text, env)  # (parameter names are lower-case)
         except NetlistError as exc:
             raise NetlistError(f"{what}: {exc.message}", line.loc) from None
 
@@ -519,13 +613,19 @@ class _Builder:
 
     # -- blocks -------------------------------------------------------------------
     def expand(self, ctx: _Ctx) -> None:
-        for line in ctx.block.lines:
+        lines = ctx.block.lines
+        for line in lines:
             if line.head == ".param":
-                with _at(line.loc):
+                try:
                     self.param_line(line, ctx)
-        for line in ctx.block.lines:
-            with _at(line.loc):
-                self.statement(line, ctx)
+                except NetlistError as exc:
+                    _locate(exc, line)
+        statement = self.statement
+        for line in lines:
+            try:
+                statement(line, ctx)
+            except NetlistError as exc:
+                _locate(exc, line)
 
     def param_line(self, line: _Line, ctx: _Ctx) -> None:
         pos, pairs = _split_params(line, line.toks[1:], ".param")
@@ -537,6 +637,11 @@ class _Builder:
             ctx.env[name] = self.param_value(tok, line, ctx.env, f".param {name}")
 
     def statement(self, line: _Line, ctx: _Ctx) -> None:
+        words = line.words
+        if line.safe and words[0][0] != ".":  # type: ignore[index]  # safe => plain
+            fast = _PLAIN_ELEMENTS.get(words[0][0].upper())  # type: ignore[index]
+            if fast is not None and fast[0](self, fast[1], line, ctx, words):
+                return
         if line.toks[0].kind != "word":
             raise NetlistError(f"expected an element or dot-command, got {line.text!r}", line.loc)
         if line.head.startswith("."):
@@ -544,7 +649,7 @@ class _Builder:
             return
         name = line.toks[0].text
         letter = name[0].upper()
-        handler = getattr(self, f"elem_{letter}", None) if letter.isascii() else None
+        handler = _ELEMENTS.get(letter)
         if handler is not None:
             _check_name(name, "element name", line, name)
         if handler is None:
@@ -559,7 +664,72 @@ class _Builder:
                     f"{name}: {_DISTRIBUTED[letter]} ({letter}) elements are not supported "
                     "(only lumped linear elements are)", line.loc)
             raise NetlistError(f"{name}: unknown element type {letter!r}", line.loc)
-        handler(line, ctx, name, line.toks[1:])
+        handler(self, line, ctx, name, line.toks[1:])
+
+    # -- plain-line fast path ---------------------------------------------------------
+    # For a safe plain line (blank-separated words whose names need no checks) these
+    # build the element straight from the words. They return False, having changed
+    # nothing, whenever the line is anything but well-formed; the general handler
+    # then parses it again and gives the error message. When they return True the
+    # element is the one the general handler would have added.
+
+    @staticmethod
+    def plain_value(line: _Line, ctx: _Ctx, text: str) -> float | None:
+        """:meth:`value` of the last word, None where that is an error."""
+        try:
+            return evaluate_lower(text, ctx.env) if line.expr else parse_value(text)
+        except NetlistError:
+            return None
+
+    def plain_two_terminal(self, cls: type, line: _Line, ctx: _Ctx, words: list[str]) -> bool:
+        # R, C, L
+        if len(words) != 4:
+            return False
+        v = self.plain_value(line, ctx, words[3])
+        if v is None:
+            return False
+        node = ctx.plain_node
+        self.circuit.add(cls(ctx.name(words[0]) if ctx.path else words[0], node(words[1]), node(words[2]),
+                             v, location=line.loc))
+        return True
+
+    def plain_four_node(self, cls: type, line: _Line, ctx: _Ctx, words: list[str]) -> bool:
+        # N (its "ratio=" form is not plain), and E/G through plain_vc
+        if len(words) != 6:
+            return False
+        v = self.plain_value(line, ctx, words[5])
+        if v is None:
+            return False
+        node = ctx.plain_node
+        self.circuit.add(cls(ctx.name(words[0]) if ctx.path else words[0], node(words[1]), node(words[2]),
+                             node(words[3]), node(words[4]), v, location=line.loc))
+        return True
+
+    def plain_vc(self, cls: type, line: _Line, ctx: _Ctx, words: list[str]) -> bool:
+        # E, G
+        return not _nonlinear_word(words[3:4]) and self.plain_four_node(cls, line, ctx, words)
+
+    def plain_cc(self, cls: type, line: _Line, ctx: _Ctx, words: list[str]) -> bool:
+        # F, H
+        if len(words) != 5 or _nonlinear_word(words[3:4]):
+            return False
+        g = self.plain_value(line, ctx, words[4])
+        if g is None:
+            return False
+        self.circuit.add(cls(ctx.name(words[0]), ctx.plain_node(words[1]), ctx.plain_node(words[2]),
+                             ctx.ref(words[3]), g, location=line.loc))
+        return True
+
+    def plain_coupling(self, cls: type, line: _Line, ctx: _Ctx, words: list[str]) -> bool:
+        # K
+        if len(words) != 4:
+            return False
+        k = self.plain_value(line, ctx, words[3])
+        if k is None:
+            return False
+        self.circuit.add(cls(ctx.name(words[0]), ctx.ref(words[1]), ctx.ref(words[2]), k,
+                             location=line.loc))
+        return True
 
     def dot(self, line: _Line, ctx: _Ctx) -> None:
         head = line.head
@@ -698,8 +868,7 @@ class _Builder:
     @staticmethod
     def _reject_nonlinear(line: _Line, name: str, args: list[_Tok], first_after: int) -> None:
         for t in args[first_after:first_after + 1]:
-            w = t.text.lower()
-            if t.kind == "word" and (w.startswith("poly") or w in ("value", "vol", "cur", "table", "laplace")):
+            if t.kind == "word" and _nonlinear_word([t.text]):
                 raise NetlistError(
                     f"{name}: {t.text.split('(')[0].upper()} controlled sources are not supported "
                     "(only linear gains)", line.loc)
@@ -783,10 +952,12 @@ class _Builder:
             else:
                 env[pname] = self.param_value(tok, _Line("", sub.loc), env, f".subckt {sub.name}: {pname}")
         assert sub.body is not None
-        local = frozenset(
-            l.toks[0].text.lower() for l in sub.body.lines
-            if not l.head.startswith(".") and not l.head.startswith("x")
-        )
+        local = sub.local
+        if local is None:
+            local = sub.local = frozenset(
+                l.head for l in sub.body.lines
+                if not l.head.startswith(".") and not l.head.startswith("x")
+            )
         child = _Ctx(sub.body, path, dict(zip(sub.ports, nodes)), env, ctx.stack + (sub,), local)
         try:
             self.expand(child)
@@ -799,20 +970,63 @@ class _Builder:
             raise new from None
 
 
+#: general handler and plain-line fast path of each element letter
+_ELEMENTS = {letter: getattr(_Builder, f"elem_{letter}") for letter in "RCLKVIEGFHNX"}
+_PLAIN_ELEMENTS = {
+    "R": (_Builder.plain_two_terminal, Resistor),
+    "C": (_Builder.plain_two_terminal, Capacitor),
+    "L": (_Builder.plain_two_terminal, Inductor),
+    "N": (_Builder.plain_four_node, IdealTransformer),
+    "E": (_Builder.plain_vc, VCVS),
+    "G": (_Builder.plain_vc, VCCS),
+    "F": (_Builder.plain_cc, CCCS),
+    "H": (_Builder.plain_cc, CCVS),
+    "K": (_Builder.plain_coupling, Coupling),
+}
+
+
+def _nonlinear_word(words: list[str]) -> bool:
+    """Whether the (at most one) word names a non-linear controlled-source form."""
+    for word in words:
+        w = word.lower()
+        if w.startswith("poly") or w in ("value", "vol", "cur", "table", "laplace"):
+            return True
+    return False
+
+
+def _locate(exc: NetlistError, line: _Line) -> None:
+    """Re-raise ``exc``, giving a location-less one (from expr, canonical_node) ``line``'s."""
+    if exc.location is None:
+        raise type(exc)(exc.message, line.loc) from None
+    raise exc
+
+
 def parse(text: str, filename: str | None = None) -> Circuit:
     """Parse netlist ``text`` into a flat :class:`Circuit`.
 
     ``filename`` is used in error locations and as the base directory for
     ``.include``. Raises :class:`NetlistError` with ``Location(file, line)``.
     """
-    reader = _Reader()
-    stack = (os.path.realpath(filename),) if filename else ()
-    title = reader.read(text, filename, has_title=True, stack=stack)
-    top, _ = _collect(reader.lines, 0, None, None)
-    circuit = Circuit(title)
-    builder = _Builder(circuit)
-    builder.expand(_Ctx(top, "", {}, {}))
-    circuit.resolve_references()
+    # The parse allocates a few objects per line and keeps nearly all of them: the
+    # cyclic garbage collector would only rescan them again and again (about a
+    # quarter of the time for a 6,000-line deck, and a growing share for larger
+    # ones), so it is paused meanwhile; whatever cycles the parse leaves (e.g. from
+    # an error) are collected once it is resumed.
+    paused = gc.isenabled()
+    if paused:
+        gc.disable()
+    try:
+        reader = _Reader()
+        stack = (os.path.realpath(filename),) if filename else ()
+        title = reader.read(text, filename, has_title=True, stack=stack)
+        top, _ = _collect(reader.lines, 0, None, None)
+        circuit = Circuit(title)
+        builder = _Builder(circuit)
+        builder.expand(_Ctx(top, "", {}, {}))
+        circuit.resolve_references()
+    finally:
+        if paused:
+            gc.enable()
     return circuit
 
 
