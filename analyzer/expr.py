@@ -67,6 +67,15 @@ def _scale(suffix: str) -> tuple[int, float]:
     return 0, 1.0
 
 
+def _exponent(digits: str) -> int:
+    """The signed exponent of ``digits`` ("+12", "-0003"); beyond ±10⁶ it is clamped,
+    which overflows (or underflows) the value like the literal would, without
+    converting thousands of digits (Python refuses more than 4,300)."""
+    sign = -1 if digits[:1] == "-" else 1
+    body = digits.lstrip("+-").lstrip("0")
+    return sign * (int(body) if len(body) <= 6 else 10**6) if body else 0
+
+
 def parse_number(text: str, pos: int = 0) -> tuple[float, int] | None:
     """Read a SPICE number at ``text[pos:]``; return ``(value, end)`` or ``None``.
 
@@ -79,7 +88,7 @@ def parse_number(text: str, pos: int = 0) -> tuple[float, int] | None:
     end = m.end()
     while end < len(text) and text[end].isalpha():
         end += 1
-    exp = int(m.group("exp")[1:]) if m.group("exp") else 0
+    exp = _exponent(m.group("exp")[1:]) if m.group("exp") else 0
     power, factor = _scale(text[m.end():end])
     value = float(f"{m.group('mant')}e{exp + power}")
     if factor != 1.0:

@@ -170,7 +170,7 @@ class _Line:
     @property
     def head(self) -> str:
         head = self._head
-        if head is None:  # (an IndexError for a line of only commas, as before)
+        if head is None:
             head = self._head = self.toks[0].text.lower()
         return head
 
@@ -342,6 +342,8 @@ class _Reader:
             self.lines.append(_Line(text, loc, None, text.split()))
         else:
             toks = _tokenize(text, loc)
+            if not toks:  # only separators (commas): a blank line
+                return
             line = _Line(text, loc, toks)
             # "R1 a b {expr}": the fast path takes an expression value too
             if len(toks) > 1 and toks[-1].kind == "expr":

@@ -370,3 +370,22 @@ def test_seeded_fuzz_of_shipped_decks(tmp_path, capsys):
 def test_control_characters_stay_out_of_messages(tmp_path, capsys, line, msg):
     p = deck(tmp_path, f"t\nI1 0 a AC 1\nR1 a 0 1\n{line}\n")
     assert fails(capsys, ["sweep", p, "--start", "1", "--stop", "2"]) == f"{p}:4: {msg}"
+
+
+def test_a_line_of_only_commas_is_blank(tmp_path):
+    """SPICE separators alone make a blank line (it used to be an IndexError)."""
+    from analyzer.netlist import parse
+
+    c = parse("title\n,\n , ,\nC1 1 0 1u\nI1 0 1 AC 1\n.end\n")
+    assert [e.name for e in c] == ["C1", "I1"]
+    p = deck(tmp_path, "title\n,\nC1 1 0 1u\nL1 1 0 1m\nI1 0 1 AC 1\n.end\n")
+    assert main(["sweep", str(p), "--start", "1", "--stop", "2", "--points", "2",
+                 "-o", str(tmp_path / "o.csv")]) == 0
+
+
+@pytest.mark.parametrize("sign, fragment", [("", "out of range"), ("-", "positive")])
+def test_an_exponent_of_thousands_of_digits_is_a_message(tmp_path, capsys, sign, fragment):
+    """Python refuses int() of > 4,300 digits; the number is out of range (or zero)."""
+    p = deck(tmp_path, f"title\nC1 1 0 1e{sign}{'1' * 5000}\nI1 0 1 AC 1\n.end\n")
+    msg = fails(capsys, ["sweep", str(p), "--start", "1", "--stop", "2"])
+    assert msg.startswith(f"{p}:2:") and fragment in msg
