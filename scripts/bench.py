@@ -168,7 +168,7 @@ def child_main(task: str, deck_path: str, arg: str) -> None:
     circuit = parse_file(deck_path)
     t_parse = time.perf_counter() - t0
     res: dict = {"parse_s": t_parse}
-    if task == "recip-sweep":
+    if task == "recip-sweep":  # arg: the sweep method ("auto", "direct", ...)
         from analyzer.reciprocal import reciprocal_form
 
         f = circuit.ac.frequencies()
@@ -178,9 +178,10 @@ def child_main(task: str, deck_path: str, arg: str) -> None:
         rf = reciprocal_form(circuit)
         res["build_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        rf.sweep(f, probes=probes)
+        rf.sweep(f, probes=probes, method=arg if arg != "0" else "auto")
         res["work_s"] = time.perf_counter() - t
         res["points"] = int(f.size)
+        res["method"] = rf.last_sweep_method
     elif task == "mna-sweep":  # the project's general path
         from analyzer.sweep import sweep
 
@@ -357,7 +358,8 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
     mid3 = n3 // 2
     rows.append(cli_row("W3", ["sweep", d3, "--probe", "v0", "--probe", f"v{mid3}", "--probe", f"v{n3}",
                                "-o", os.path.join(tmp, "w3.csv")], p3))
-    rows.append(child_row("W3", "reciprocal (in-process)", "recip-sweep", d3))
+    rows.append(child_row("W3", "reciprocal sweep (in-process)", "recip-sweep", d3))
+    rows.append(child_row("W3", "reciprocal, every point solved (in-process)", "recip-sweep", d3, "direct"))
     rows.append(child_row("W3", "naive splu loop (in-process)", "naive", d3,
                           str(0 if full_baselines else naive_points), scale_to=p3))
 
