@@ -73,6 +73,10 @@ BAND_EIG_MAX = 8
 INVIT_GAP_RTOL = 1e-9
 #: residual ‖K̂x − σx‖ above this × the largest eigenvalue gets a second iteration
 INVIT_RESID_RTOL = 1e-13
+#: scratch memory of one batch of the vectorised inverse iteration, bytes
+INVIT_BATCH_BYTES = 64 * 2**20
+#: row blocks of (rows, k) products sized to stay in cache
+_CACHE_BLOCK_BYTES = 2**20
 #: dense eigenvalues below this fraction of the largest are refined together by
 #: Rayleigh–Ritz through the factor G (forming K loses them to rounding)
 LOW_BLOCK_RTOL = 1e-8
@@ -403,6 +407,235 @@ def _band_storage(A: sp.spmatrix, bw: int) -> np.ndarray:
     return ab
 
 
+def _row_blocks(A: sp.spmatrix, rows: int) -> list[tuple[int, sp.csr_matrix]]:
+    """``A`` as CSR row blocks of ``rows`` rows each: ``[(first row, block), ...]``."""
+    A = A.tocsr()
+    return [(r0, A[r0:r0 + rows]) for r0 in range(0, A.shape[0], max(rows, 1))]
+
+
+def _block_rows(k: int) -> int:
+    """Rows per block so that a (rows, k) float block stays in cache (~1 MB)."""
+    return max(8, _CACHE_BLOCK_BYTES // (8 * max(k, 1)))
+
+
+def col_sq_norms(A: sp.spmatrix, Q: np.ndarray) -> np.ndarray:
+    """``‖A·q_j‖²`` for every column q_j of ``Q`` (n, k), without forming A·Q: (k,)."""
+    k = Q.shape[1]
+    out = np.zeros(k)
+    if k == 0 or A.shape[0] == 0:
+        return out
+    Q = np.ascontiguousarray(Q)
+    for _, B in _row_blocks(A, _block_rows(k)):
+        P = B @ Q
+        out += np.einsum("ij,ij->j", P, P)
+    return out
+
+
+def quadratic_norms(A: sp.spmatrix, Q: np.ndarray) -> np.ndarray:
+    """``q_jᵀ·A·q_j`` for every column of ``Q`` (n, k), A symmetric sparse: (k,).
+
+    In cache-sized row blocks, the (n, k) product A·Q never formed: for a narrow band
+    Σ_p (2 − δ_p0)·a_pᵀ·(Q[p:] ∘ Q[:−p]) over the diagonals a_p, else CSR row blocks.
+    """
+    n, k = Q.shape
+    out = np.zeros(k)
+    if k == 0 or n == 0:
+        return out
+    Q = np.ascontiguousarray(Q)
+    rows = _block_rows(k)
+    bw = _symmetric_band(A)
+    if bw > BAND_EIG_MAX:
+        for r0, B in _row_blocks(A, rows):
+            out += np.einsum("ij,ij->j", np.asarray(B @ Q), Q[r0:r0 + rows])
+        return out
+    A = A.tocsr()
+    diags = [(1.0 if p == 0 else 2.0) * A.diagonal(-p) for p in range(bw + 1)]
+    T = np.empty((min(rows, n), k))
+    for r0 in range(0, n, rows):
+        r1 = min(n, r0 + rows)
+        for p, a in enumerate(diags):
+            e = min(r1, n - p)
+            if e > r0:
+                Tb = T[:e - r0]
+                np.multiply(Q[r0 + p:e + p], Q[r0:e], out=Tb)
+                out += a[r0:e] @ Tb
+    return out
+
+
+def _shifted_ldl_solve(sym: np.ndarray, shifts: np.ndarray, rhs: np.ndarray | None,
+                       out: np.ndarray) -> np.ndarray:
+    """Solve ``(A − σ_j·I)·x_j = r_j`` for every shift σ_j at once, A symmetric banded.
+
+    ``sym`` (bw + 1, n): ``sym[p, i] = A[i + p, i]``; ``shifts`` (k,); ``rhs`` (n,) shared
+    by every shift, (n, k), or None: then ``Lᵀ·x = e_{n−1}``, i.e. x ∝ (A − σI)⁻¹·e_{n−1}
+    (the right-hand side that makes the forward substitution trivial, x_{n−1} = 1);
+    ``out`` (n, k) receives X (a view whose rows are contiguous is fine).
+
+    An LDLᵀ without pivoting, one row at a time, each step a few numpy operations
+    across all the shifts (instead of one LAPACK band LU per shift, whose cost is the
+    per-column BLAS calls). Without pivoting a small pivot can spoil a solution (a
+    zero one gives inf/nan): the caller checks every residual.
+    """
+    bw = sym.shape[0] - 1
+    n, k = sym.shape[1], shifts.size
+    s = shifts
+    sy = [row.tolist() for row in sym]
+    X = list(out)  # row views, made once
+    U0, L, tmp = np.empty(k), np.empty(k), np.empty(k)
+    mul, sub, div = np.multiply, np.subtract, np.divide
+    if rhs is None:
+        # factor only, keeping nl[t][j] = −L[j + t, j] (bw (n, k) arrays, the first one in
+        # ``out`` itself: its row i is read just before x_i is written there); U and 1/D
+        # in rings of bw + 1 rows
+        nl = [None, X] + [list(np.empty((n, k))) for _ in range(1, bw)]
+        ring = bw + 1
+        iD = [np.empty(k) for _ in range(ring)]
+        nu = [None] + [[np.empty(k) for _ in range(ring)] for _ in range(1, bw)]  # −U[i, i + p]
+        if bw == 2:  # the usual case (a beam), written out: 10 + 3 operations per row
+            a, b, c = sy
+            nl1, nl2, nu1 = nl[1], nl[2], nu[1]
+            for i in range(n):
+                if i >= 2:  # row i − 2: −L = −c_{i−2}/D_{i−2}
+                    j = i - 2
+                    cj = c[j]
+                    mul(iD[j % 3], -cj, out=nl2[j])
+                    mul(nl2[j], cj, out=U0)
+                    U0 += a[i]
+                    U0 -= s
+                else:
+                    sub(a[i], s, out=U0)
+                if i >= 1:  # row i − 1: −L = −U_{i−1,i}/D_{i−1}
+                    j = i - 1
+                    Uj = nu1[j % 3]
+                    mul(Uj, iD[j % 3], out=nl1[j])
+                    mul(nl1[j], Uj, out=tmp)
+                    U0 -= tmp
+                    if i < n - 1:
+                        Ui = nu1[i % 3]
+                        mul(nl1[j], -c[j], out=Ui)
+                        Ui -= b[i]
+                elif n > 1:
+                    nu1[0].fill(-b[0])
+                div(1.0, U0, out=iD[i % 3])
+        else:
+            for i in range(n):
+                sub(sy[0][i], s, out=U0)
+                for p in range(1, bw):
+                    if i + p < n:
+                        nu[p][i % ring].fill(-sy[p][i])
+                for t in range(min(bw, i), 0, -1):  # eliminate with row j = i − t
+                    j = i - t
+                    if t == bw:
+                        mul(iD[j % ring], -sy[bw][j], out=nl[t][j])
+                    else:
+                        mul(nu[t][j % ring], iD[j % ring], out=nl[t][j])
+                    Lj = nl[t][j]
+                    for p in range(0, bw - t + 1):  # U[i, i + p] −= L·U[j, i + p]
+                        q = p + t
+                        if p > 0 and i + p >= n:
+                            break
+                        if q == bw:
+                            mul(Lj, -sy[bw][j], out=tmp)  # (−L)(−U)
+                        else:
+                            mul(Lj, nu[q][j % ring], out=tmp)
+                        if p == 0:
+                            U0 -= tmp
+                        else:
+                            nu[p][i % ring] += tmp
+                div(1.0, U0, out=iD[i % ring])
+        X[n - 1].fill(1.0)
+        for i in range(n - 2, -1, -1):
+            Xi = X[i]  # holds −L[i + 1, i]
+            Xi *= X[i + 1]
+            for t in range(2, min(bw, n - 1 - i) + 1):
+                mul(nl[t][i], X[i + t], out=tmp)
+                Xi += tmp
+        return out
+    shared = rhs.ndim == 1
+    r = rhs.tolist() if shared else rhs
+    iD_a = np.empty((n, k))  # 1 / D_i
+    U_a = [np.empty((n, k)) for _ in range(1, bw)]  # U_a[p - 1][i] = U[i, i + p], 0 < p < bw
+    iD = list(iD_a)
+    U = [None] + [list(u) for u in U_a]
+    if bw == 2:  # written out: 14 + 5 operations per row
+        a, b, c = sy
+        U1 = U[1]
+        for i in range(n):
+            Xi = X[i]
+            if i >= 2:  # row i − 2: L = c_{i−2}/D_{i−2}
+                cj = c[i - 2]
+                mul(iD[i - 2], cj, out=L)
+                mul(L, cj, out=U0)
+                U0 += s
+                sub(a[i], U0, out=U0)
+                mul(L, X[i - 2], out=tmp)
+                sub(r[i], tmp, out=Xi)
+            else:
+                sub(a[i], s, out=U0)
+                Xi[...] = r[i]
+            if i >= 1:  # row i − 1: L = U_{i−1,i}/D_{i−1}
+                Uj = U1[i - 1]
+                mul(Uj, iD[i - 1], out=L)
+                mul(L, Uj, out=tmp)
+                U0 -= tmp
+                mul(L, X[i - 1], out=tmp)
+                Xi -= tmp
+                if i < n - 1:
+                    mul(L, c[i - 1], out=tmp)
+                    sub(b[i], tmp, out=U1[i])
+            elif n > 1:
+                U1[0].fill(b[0])
+            div(1.0, U0, out=iD[i])
+        X[n - 1] *= iD[n - 1]
+        for i in range(n - 2, -1, -1):
+            Xi = X[i]
+            mul(U1[i], X[i + 1], out=tmp)
+            Xi -= tmp
+            if i + 2 < n:
+                mul(X[i + 2], c[i], out=tmp)
+                Xi -= tmp
+            Xi *= iD[i]
+        return out
+    for i in range(n):
+        Xi = X[i]
+        sub(sy[0][i], s, out=U0)
+        Xi[...] = r[i]
+        for p in range(1, bw):
+            if i + p < n:
+                U[p][i].fill(sy[p][i])
+        for t in range(min(bw, i), 0, -1):  # eliminate with row j = i − t
+            j = i - t
+            if t == bw:
+                mul(iD[j], sy[bw][j], out=L)
+            else:
+                mul(U[t][j], iD[j], out=L)
+            for p in range(0, bw - t + 1):  # U[i, i + p] −= L·U[j, i + p]
+                q = p + t
+                if p > 0 and i + p >= n:
+                    break
+                if q == bw:
+                    mul(L, sy[bw][j], out=tmp)
+                else:
+                    mul(L, U[q][j], out=tmp)
+                if p == 0:
+                    U0 -= tmp
+                else:
+                    U[p][i] -= tmp
+            mul(L, X[j], out=tmp)
+            Xi -= tmp
+        div(1.0, U0, out=iD[i])
+    for i in range(n - 1, -1, -1):
+        Xi = X[i]
+        for p in range(1, min(bw, n - 1 - i) + 1):
+            if p == bw:
+                mul(X[i + p], sy[bw][i], out=tmp)
+            else:
+                mul(U[p][i], X[i + p], out=tmp)
+            Xi -= tmp
+        Xi *= iD[i]
+    return out
+
+
 # --------------------------------------------------------------------------------------
 # the form
 # --------------------------------------------------------------------------------------
@@ -436,6 +669,7 @@ class ReciprocalForm:
         self._build_h()
         self._modal_cache = None
         self._dense_cache = None
+        self._last_residuals = None  # (λ, Q, res) of the last eigenpairs call, if computed
         #: the sweep method the last :meth:`sweep` call used ("direct", "modal", "split")
         self.last_sweep_method: str | None = None
         #: injected node currents i (A), (n_nodes,) complex (set by reciprocal_form)
@@ -508,8 +742,10 @@ class ReciprocalForm:
 
         Returns ``(λ (k,) rad²/s², Q (n, k))``, Q's columns M-orthonormal. The number found
         is checked against :meth:`count_below` at both ends (``last_certificate``; a
-        mismatch is a RuntimeWarning).
+        mismatch is a RuntimeWarning). :meth:`residual_norms` of the returned pair comes
+        free where the route computed the residuals (inverse iteration).
         """
+        self._last_residuals = None
         if not fmax_hz >= fmin_hz:
             raise ValueError(f"need fmin <= fmax, got {fmin_hz!r}, {fmax_hz!r}")
         lo = (2 * math.pi * max(fmin_hz, 0.0)) ** 2
@@ -525,7 +761,8 @@ class ReciprocalForm:
             keep = (lam >= lo) & (lam < hi)
             lam, Q = lam[keep], Q[:, keep]
         elif self.n <= DENSE_ALL_N and expected >= DENSE_ALL_FRACTION * self.n_massive:
-            lam, Q = self._dense_with_sliced_bottom(lo, hi, c_lo, c_hi)
+            lam, Q, res = self._dense_with_sliced_bottom(lo, hi, c_lo, c_hi)
+            self._last_residuals = (lam, Q, res)
         else:
             if not math.isfinite(hi):
                 hi = self._lambda_upper()
@@ -540,6 +777,30 @@ class ReciprocalForm:
                 RuntimeWarning, stacklevel=2,
             )
         return lam, Q
+
+    def residual_norms(self, lam: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """``‖(K − λ_j·M)·q_j‖ / ‖q_j‖`` for eigenpairs (λ (k,), Q (n, k)): (k,).
+
+        Through the factor (K·q = Gᵀ·(G·q)); for the arrays the last :meth:`eigenpairs`
+        returned, the values its route computed on the way where it did (inverse
+        iteration: from row blocks of K̂ = D·K·D).
+        """
+        k = lam.size
+        res = np.full(k, np.nan)
+        last = self._last_residuals
+        if last is not None and last[0] is lam and last[1] is Q:
+            res[:] = last[2]
+        todo = np.flatnonzero(np.isnan(res))
+        if todo.size:
+            X = Q[:, todo]
+            R = np.asarray(self.G.T @ np.asarray(self.G @ X))
+            if self.m_diagonal:
+                R -= self.M.diagonal()[:, None] * X * lam[todo][None, :]
+            else:
+                R -= np.asarray(self.M @ X) * lam[todo][None, :]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                res[todo] = np.sqrt(np.einsum("ij,ij->j", R, R) / np.einsum("ij,ij->j", X, X))
+        return res
 
     def eigen(self, fmin_hz: float, fmax_hz: float, *, vectors: bool = True,
               normalize: str = "max") -> tuple[np.ndarray, np.ndarray | None]:
@@ -576,14 +837,16 @@ class ReciprocalForm:
         return freq, shapes
 
     def _dense_with_sliced_bottom(self, lo: float, hi: float, c_lo: int, c_hi: int
-                                  ) -> tuple[np.ndarray, np.ndarray]:
+                                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Most of the spectrum of a big network: dense, with the bottom by slicing.
 
         Dense eigenvalues are Rayleigh quotients through G, whose relative error grows
         like ε·(λ_max/λ)^½; below ``LOW_BLOCK_RTOL·λ_max`` (the lowest dozen modes of a
         2,000-section beam) they are replaced by shift-invert Lanczos on H(ω), which
         keeps ~1e-12. The cut lies midway (geometrically) in a gap of the dense values
-        and is certified by an inertia count like the band edges.
+        and is certified by an inertia count like the band edges. Returns
+        ``(λ, Q, res)`` with ``res = ‖(K − λM)q‖/‖q‖`` where the route computed it
+        (inverse iteration), NaN elsewhere.
         """
         banded = self._banded_scaled_k()
         if banded is not None:
@@ -599,33 +862,30 @@ class ReciprocalForm:
             if QD is None:
                 lamD, QD = self._dense_modes()
             keep = (lamD >= lo) & (lamD < hi)
-            return lamD[keep], QD[:, keep]
+            return lamD[keep], QD[:, keep], np.full(int(keep.sum()), np.nan)
         cut = math.sqrt(lamD[j - 1] * lamD[j]) if lamD[j - 1] > 0 else 0.5 * lamD[j]
-        parts_l, parts_q = [], []
+        lead = (np.zeros(0), np.zeros((self.n, 0)))
         if cut > lo:
             c_cut = self.count_below(math.sqrt(cut) / (2 * math.pi))
             lamL, QL = self._slice(lo, cut, c_lo, c_cut, True, depth=0)
             o = np.argsort(lamL)
-            parts_l.append(lamL[o])
-            parts_q.append(QL[:, o])
+            lead = (lamL[o], QL[:, o])
         a = int(np.searchsorted(lamD, max(lo, cut)))
         b = int(np.searchsorted(lamD, hi))
         if QD is None:
-            upper = self._inverse_iteration(banded, lamD[a:b])
-            if upper is None:  # a cluster: the dense solver's orthogonal vectors instead
-                lamD, QD = self._dense_modes()
-                a = int(np.searchsorted(lamD, max(lo, cut)))
-                b = int(np.searchsorted(lamD, hi))
-                upper = (lamD[a:b], QD[:, a:b])
-        else:
-            upper = (lamD[a:b], QD[:, a:b])
-        parts_l.append(upper[0])
-        parts_q.append(upper[1])
-        return np.concatenate(parts_l), np.hstack(parts_q)
+            # the bottom goes in front of the inverse iteration's columns (no copy after)
+            out = self._inverse_iteration(banded, lamD[a:b], lead=lead)
+            if out is not None:
+                return out
+            lamD, QD = self._dense_modes()  # a cluster: the dense solver's orthogonal vectors
+            a = int(np.searchsorted(lamD, max(lo, cut)))
+            b = int(np.searchsorted(lamD, hi))
+        lam = np.concatenate([lead[0], lamD[a:b]])
+        return lam, np.hstack([lead[1], QD[:, a:b]]), np.full(lam.size, np.nan)
 
     def _banded_scaled_k(self):
         """``(K̂ in LAPACK symmetric-band storage, in general-band storage, bandwidth,
-        D = M^-1/2)`` for a diagonal, nonsingular M and a narrow K; else None."""
+        D = M^-1/2, K̂ as CSR)`` for a diagonal, nonsingular M and a narrow K; else None."""
         if not self.m_diagonal or self.massless.any() or self.n < 2:
             return None
         bw = _symmetric_band(self.K)
@@ -637,7 +897,7 @@ class ReciprocalForm:
         upper = np.zeros((bw + 1, n))
         for k in range(bw + 1):
             upper[bw - k, k:] = Kh.diagonal(k)
-        return upper, _band_storage(Kh, bw), bw, d
+        return upper, _band_storage(Kh, bw), bw, d, Kh
 
     def _banded_values(self, banded) -> np.ndarray:
         """Every eigenvalue of K̂ (ascending), O(n²·bw) without vectors."""
@@ -645,55 +905,126 @@ class ReciprocalForm:
 
         return eig_banded(banded[0], eigvals_only=True, check_finite=False)
 
-    def _inverse_iteration(self, banded, shifts: np.ndarray):
+    def _inverse_iteration(self, banded, shifts: np.ndarray, lead=None):
         """Eigenpairs at the eigenvalues ``shifts`` of K̂ by inverse iteration, O(n·bw²) each.
 
-        One pivoted band LU (LAPACK ?gbsv) of K̂ − σ·I per eigenvalue from a fixed
-        random start, a second pass for the vectors whose residual is not yet at
-        rounding level; then λ = ‖Ĝ·x‖² (Rayleigh quotient through the factor). Returns
-        ``(λ (k,), Q (n, k))`` M-orthonormal, or None when two shifts are too close for
-        vectors computed independently to be orthogonal (the caller goes dense).
+        All shifts at once by :func:`_shifted_ldl_solve` (an LDLᵀ of K̂ − σ·I without
+        pivoting, vectorised over the shifts, started from the last unit vector), then
+        λ = ‖Ĝ·x‖² (Rayleigh quotient through the factor) and every residual
+        ‖K̂x − σx‖ from row blocks of K̂. A vector whose residual is not at rounding
+        level gets a second pass (from itself); one that still fails, or whose
+        factorisation broke down, is computed by pivoted band LUs (LAPACK ?gbsv, two
+        passes from a fixed random start). ``lead = (λ, Q)``: eigenpairs found
+        otherwise, put first in the result as they are. Returns ``(λ (k,), Q (n, k),
+        res (k,))``, Q M-orthonormal and ``res = ‖(K − λM)q‖/‖q‖``, or None when two
+        shifts are too close for vectors computed independently to be orthogonal (the
+        caller goes dense).
         """
-        from scipy.linalg.lapack import dgbsv
-
-        _, gb, bw, d = banded
+        _, gb, bw, d, Kh = banded
         k, n = shifts.size, self.n
-        if k == 0:
-            return np.zeros(0), np.zeros((n, 0))
-        scale = max(float(np.max(np.abs(shifts))), 1e-300)
-        if k > 1 and float(np.min(np.diff(shifts))) <= INVIT_GAP_RTOL * scale:
+        if lead is None:
+            lead = (np.zeros(0), np.zeros((n, 0)))
+        j0 = lead[0].size  # columns of X before the shifts' ones
+        if k > 1 and float(np.min(np.diff(shifts))) <= INVIT_GAP_RTOL * max(
+                float(np.max(np.abs(shifts))), 1e-300):
             return None
+        sym = np.ascontiguousarray(gb[2 * bw:])  # sym[p, i] = K̂[i + p, i]
+        X = np.empty((n, j0 + k))  # one vector per column, row-major (for the sparse products)
+        X[:, :j0] = lead[1] / d[:, None]
+        if k == 0:
+            with np.errstate(all="ignore"):
+                _, res, _ = self._invit_finish(X, Kh, d, lead[0].copy(), j0)
+            return lead[0].copy(), X, res
+        scale = max(float(np.max(np.abs(shifts))), 1e-300)
+        tol = INVIT_RESID_RTOL * scale
         x0 = np.random.default_rng(20260101).standard_normal(n)
-        X = np.empty((n, k))  # one vector per column, row-major (for the sparse products)
-        buf = np.empty_like(gb, order="F")
-        row = 2 * bw
+        step = max(1, INVIT_BATCH_BYTES // (8 * n * max(bw, 1)))  # shifts per batch
+        with np.errstate(all="ignore"):
+            for c0 in range(0, k, step):
+                _shifted_ldl_solve(sym, shifts[c0:c0 + step], None, X[:, j0 + c0:j0 + c0 + step])
+            lam, res, dres = self._invit_finish(X, Kh, d, np.concatenate([lead[0], shifts]), j0)
+        bad = j0 + np.flatnonzero(~(dres[j0:] <= tol))  # (nan fails too)
+        if bad.size:  # second pass from the vector itself, vectorised again
+            Y = X[:, bad] / d[:, None]
+            fin = np.all(np.isfinite(Y), axis=0)
+            again = bad[fin]
+            if again.size:
+                Z = np.empty((n, again.size))
+                with np.errstate(all="ignore"):
+                    _shifted_ldl_solve(sym, shifts[again - j0], np.ascontiguousarray(Y[:, fin]), Z)
+                    lz, rz, dz = self._invit_finish(Z, Kh, d, shifts[again - j0])
+                X[:, again], lam[again], res[again], dres[again] = Z, lz, rz, dz
+            del Y
+            bad = j0 + np.flatnonzero(~(dres[j0:] <= tol))
+        if bad.size:  # the pivoted band LU, two passes
+            from scipy.linalg.lapack import dgbsv
 
-        def solve(i: int, rhs: np.ndarray) -> np.ndarray:
-            buf[:] = gb
-            buf[row] -= shifts[i]
-            _, _, x, info = dgbsv(bw, bw, buf, rhs, overwrite_ab=1)
-            if info != 0:  # exactly singular at the shift: nudge it
+            buf = np.empty_like(gb, order="F")
+            row = 2 * bw
+
+            def solve(i: int, rhs: np.ndarray) -> np.ndarray:
                 buf[:] = gb
-                buf[row] -= shifts[i] * (1 + 1e-14) + 1e-300
+                buf[row] -= shifts[i]
                 _, _, x, info = dgbsv(bw, bw, buf, rhs, overwrite_ab=1)
-            return x / np.linalg.norm(x)
+                if info != 0:  # exactly singular at the shift: nudge it
+                    buf[:] = gb
+                    buf[row] -= shifts[i] * (1 + 1e-14) + 1e-300
+                    _, _, x, info = dgbsv(bw, bw, buf, rhs, overwrite_ab=1)
+                return x / np.linalg.norm(x)
 
-        for i in range(k):
-            X[:, i] = solve(i, x0)
-        # residuals K̂x − σx straight from the band storage: K̂[j + off, j] = gb[2bw + off, j]
-        R = X * (-shifts[None, :])
-        for off in range(-bw, bw + 1):
-            a, b = max(0, -off), min(n, n - off)
-            R[a + off:b + off] += gb[2 * bw + off, a:b][:, None] * X[a:b]
-        redo = np.sqrt(np.einsum("ij,ij->j", R, R)) > INVIT_RESID_RTOL * scale
-        del R
-        for i in np.flatnonzero(redo):
-            X[:, i] = solve(i, X[:, i].copy())
-        X *= d[:, None]
-        Q = X  # (n, k), M-orthonormal
-        GQ = np.asarray(self.G @ Q)
-        lam = np.einsum("ij,ij->j", GQ, GQ)
-        return lam, Q
+            Z = np.empty((n, bad.size))
+            for c, i in enumerate(bad - j0):
+                Z[:, c] = solve(i, solve(i, x0))
+            with np.errstate(all="ignore"):
+                lz, rz, _ = self._invit_finish(Z, Kh, d, shifts[bad - j0])
+            X[:, bad], lam[bad], res[bad] = Z, lz, rz
+        return lam, X, res
+
+    def _invit_finish(self, X: np.ndarray, Kh: sp.csr_matrix, d: np.ndarray, sigma: np.ndarray,
+                      lead: int = 0):
+        """Solutions X (n, k) for K̂ = D·K·D at the shifts ``sigma`` (k,) → in place
+        M-orthonormal q = D·x/‖x‖ (diagonal M = D⁻²), and per column ``(λ,
+        ‖(K − λM)q‖/‖q‖, ‖K̂x − σx‖/‖x‖)`` with λ = ‖G·q‖², except the first ``lead``
+        columns, whose λ is σ.
+
+        One pass over cache-sized row blocks forms r = K̂x − σx; the residual at λ
+        follows from ‖D⁻¹(r − (λ − σ)x)‖² expanded (r is at rounding level, so nothing
+        cancels); the weighted column sums are small matrix products.
+        """
+        n, k = X.shape
+        rows = _block_rows(k)
+        m = d ** -2
+        W3 = np.vstack([np.ones(n), m, d * d])  # Σx², Σm·x², Σd²·x² (= ‖q‖²)
+        W2 = W3[:2]
+        xx, rr, rx = np.zeros((3, k)), np.zeros((2, k)), np.zeros(k)
+        inv = 1.0 / np.sqrt(np.einsum("ij,ij->j", X, X))
+        T, S = np.empty((min(rows, n), k)), np.empty((min(rows, n), k))
+        reach = _symmetric_band(Kh)
+        done = 0  # rows below this are scaled to q already
+        for r0, B in _row_blocks(Kh, rows):
+            r1 = min(n, r0 + rows)
+            Xb, Tb, Sb = X[r0:r1], T[:r1 - r0], S[:r1 - r0]
+            Rb = B @ X
+            np.multiply(Xb, sigma, out=Tb)
+            Rb -= Tb
+            np.multiply(Xb, Xb, out=Sb)
+            xx += W3[:, r0:r1] @ Sb
+            np.multiply(Rb, Xb, out=Tb)
+            rx += m[r0:r1] @ Tb
+            np.multiply(Rb, Rb, out=Sb)
+            rr += W2[:, r0:r1] @ Sb
+            # rows no later block reads any more: scale them to q = D·x/‖x‖
+            upto = max(done, r1 - reach) if r1 < n else n
+            if upto > done:
+                Xs = X[done:upto]
+                Xs *= d[done:upto, None]
+                Xs *= inv
+                done = upto
+        lam = col_sq_norms(self.G, X)
+        lam[:lead] = sigma[:lead]
+        delta = lam - sigma
+        res = np.sqrt(np.maximum(rr[1] - 2 * delta * rx + delta * delta * xx[1], 0.0) / xx[2])
+        return lam, res, np.sqrt(rr[0] / xx[0])
 
     def _dense_modes(self) -> tuple[np.ndarray, np.ndarray]:
         """Every finite eigenpair, densely: λ (k,) rad²/s², Q (n, k) M-orthonormal, ascending.

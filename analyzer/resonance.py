@@ -338,8 +338,9 @@ def _norm2(a: sp.spmatrix, iterations: int = 40) -> float:
         return 0.0
     x = np.random.default_rng(7).standard_normal(a.shape[1])
     est = 0.0
+    aH = a.conj().T
     for _ in range(iterations):
-        y = a.conj().T @ (a @ x)
+        y = aH @ (a @ x)
         ny = np.linalg.norm(y)
         if ny == 0:
             return float(sp.linalg.norm(a))
@@ -1107,6 +1108,8 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
     """
     import warnings as _w
 
+    from .reciprocal import quadratic_norms
+
     notes = result.warnings
     result.method = "reciprocal-eigen"
     result.count_method = "reciprocal-sturm"
@@ -1126,56 +1129,56 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
                      f"eigen-analysis {found}")
     nodes = list(form.nodes)
     nn = len(nodes)
-    index = {nd: i for i, nd in enumerate(nodes)}
+    index = form.node_index  # node → row of T (read only)
     k = lam.size
     omega = np.sqrt(np.maximum(lam, 0.0))
     inj = form.injection if form.injection is not None else np.zeros(nn, dtype=complex)
     Q = np.ascontiguousarray(Q)
-    force = Q.T @ form.load if k else np.zeros(0, dtype=complex)
+    # ‖(K − λM)q‖/‖q‖ per mode (free from the inverse iteration route, else through G)
+    rnorm = form.residual_norms(lam, Q) if k else np.zeros(0)
+    load = form.load
+    if k:  # Qᵀ·load without a complex copy of Q
+        force = (Q.T @ np.ascontiguousarray(load.real)).astype(complex)
+        if np.any(load.imag):
+            force += 1j * (Q.T @ np.ascontiguousarray(load.imag))
+    else:
+        force = np.zeros(0, dtype=complex)
     # degenerate groups: the deterministic basis of the general path (identity at pivots)
     multiplicity = np.ones(k, dtype=int)
+    close = np.flatnonzero(omega[1:] - omega[:-1] <= CLUSTER_RTOL * omega[1:]) + 1 if k > 1 else []
     i = 0
-    while i < k:
+    for c in close:  # c: a mode within CLUSTER_RTOL of the one before it
+        if c < i:
+            continue
+        i = c - 1
         j = i + 1
         while j < k and omega[j] - omega[j - 1] <= CLUSTER_RTOL * omega[j]:
             j += 1
         m = j - i
-        if m > 1:
-            V = np.asarray(form.T @ Q[:, i:j])  # (nn, m) node shapes
-            if nn >= m:
-                _, _, piv = la.qr(V.T, pivoting=True, mode="economic")
-                pivots = np.sort(piv[:m])
-                Tm = np.linalg.inv(V[pivots])
-                Q[:, i:j] = Q[:, i:j] @ Tm
-                force[i:j] = Tm.T @ force[i:j]
-            omega[i:j] = float(np.mean(omega[i:j]))
-            multiplicity[i:j] = m
+        V = np.asarray(form.T @ Q[:, i:j])  # (nn, m) node shapes
+        if nn >= m:
+            _, _, piv = la.qr(V.T, pivoting=True, mode="economic")
+            pivots = np.sort(piv[:m])
+            Tm = np.linalg.inv(V[pivots])
+            Q[:, i:j] = Q[:, i:j] @ Tm
+            force[i:j] = Tm.T @ force[i:j]
+            rnorm[i:j] = form.residual_norms(lam[i:j], np.ascontiguousarray(Q[:, i:j]))
+        omega[i:j] = float(np.mean(omega[i:j]))
+        multiplicity[i:j] = m
         i = j
-    # ‖T·q‖ per mode without forming the (nn, k) shapes: qᵀ(TᵀT)q
-    if k:
-        TtT = (form.T.T @ form.T).tocsr()
-        tnorm = np.sqrt(np.maximum(np.einsum("ij,ij->j", Q, np.asarray(TtT @ Q)), 0.0))
-    else:
-        tnorm = np.zeros(0)
+    # ‖T·q‖ per mode without forming the (nn, k) shapes
+    tnorm = np.sqrt(np.maximum(quadratic_norms((form.T.T @ form.T).tocsr(), Q), 0.0))
     inj_norm = float(np.linalg.norm(inj))
     if inj_norm > 0 and k:
         with np.errstate(divide="ignore", invalid="ignore"):
             part = np.where(tnorm > 0, np.abs(force) / (tnorm * inj_norm), 0.0)
     else:
         part = np.zeros(k)
-    # residuals ‖(K − λM)q‖/((‖K‖ + λ‖M‖)‖q‖) through the factor
+    # residuals ‖(K − λM)q‖/((‖K‖ + λ‖M‖)‖q‖)
     if k:
-        GQ = np.asarray(form.G @ Q)
-        if form.m_diagonal:
-            MQ = form.M.diagonal()[:, None] * Q
-        else:
-            MQ = np.asarray(form.M @ Q)
-        R = np.asarray(form.G.T @ GQ)
-        R -= MQ * lam[None, :]
         knorm = _norm2(form.G) ** 2
         mnorm = float(abs(form.M).sum(axis=1).max()) if form.M.nnz else 0.0
-        resid = np.sqrt(np.einsum("ij,ij->j", R, R) / np.einsum("ij,ij->j", Q, Q)) / (knorm + lam * mnorm)
-        del GQ, MQ, R
+        resid = rnorm / (knorm + lam * mnorm)
     else:
         resid = np.zeros(0)
     excited = part >= PARTICIPATION_MIN
@@ -1188,15 +1191,17 @@ def _reciprocal_resonances(circuit: Circuit, form, f_lo: float, fmax_hz: float,
         _reciprocal_bench(form, omega[excited], _TWO_PI * f_lo, _TWO_PI * fmax_hz, points, notes)
     result.bench_peaks_hz = [float(w / _TWO_PI) for w in omega[excited]]
     shared = {"circuit": circuit, "T": form.T, "Q": Q}
-    for r in range(k):
-        s = complex(0.0, float(omega[r]))
+    append = result.resonances.append
+    for r, (w, f, ex, pa, mu, re) in enumerate(zip(
+            omega.tolist(), (omega / _TWO_PI).tolist(), excited.tolist(), part.tolist(),
+            multiplicity.tolist(), resid.tolist())):
+        s = complex(0.0, w)
         v = _LazyShape(shared, r)
-        result.resonances.append(Resonance(
-            frequency_hz=float(omega[r] / _TWO_PI), voltages=_ArrayMap(nodes, index, v, True),
-            q=None, excited=bool(excited[r]), omega=float(omega[r]), s=s, damping_ratio=0.0,
-            currents=_LazyCurrents(shared, s, v), participation=float(part[r]),
-            peak_hz=float(omega[r] / _TWO_PI) if excited[r] else None,
-            multiplicity=int(multiplicity[r]), residual=float(resid[r])))
+        append(Resonance(
+            frequency_hz=f, voltages=_ArrayMap(nodes, index, v, True),
+            q=None, excited=ex, omega=w, s=s, damping_ratio=0.0,
+            currents=_LazyCurrents(shared, s, v), participation=pa,
+            peak_hz=f if ex else None, multiplicity=mu, residual=re))
     return result
 
 

@@ -97,9 +97,10 @@ def check(circuit: Circuit, *, numerical: bool = True, matrix: bool = True) -> N
     if len(circuit) == 0:
         return
     _check_ranges(circuit)
-    if not _all_grounded(circuit, True):
+    grounded, grounded_without_currents = _grounded(circuit)
+    if not grounded:
         _check_ground(circuit)
-    if not _all_grounded(circuit, False):
+    if not grounded_without_currents:
         _check_current_cutsets(circuit)
     if not matrix:
         return
@@ -155,30 +156,75 @@ def _edges(circuit: Circuit, *, current_defined: bool = True
             yield e.n1, e.n2, e.name, e
 
 
-def _all_grounded(circuit: Circuit, current_defined: bool) -> bool:
-    """Fast test: every node is in ground's connected component.
+def _grounded(circuit: Circuit) -> tuple[bool, bool]:
+    """Fast test, both graphs at once: is every node in ground's connected component
+    of the galvanic graph (``[0]``), and of the graph without the current-defined
+    branches (``[1]``)?
 
-    A union-find over the edges: linear, and it needs no import (scipy's csgraph
-    costs a fifth of a second of start-up). Only when it fails is the networkx graph
-    built to name the floating parts (``_check_ground`` / ``_check_current_cutsets``).
+    One pass over the elements with two union-finds: linear, and it needs no import
+    (scipy's csgraph costs a fifth of a second of start-up). Only when one fails is
+    the networkx graph built to name the floating parts (``_check_ground`` /
+    ``_check_current_cutsets``).
     """
-    parent: dict[str, str] = {}
+    pa: dict[str, str] = {}  # parents, every edge
+    pb: dict[str, str] = {}  # parents, current-defined branches left out
+    kinds: dict[type, int] = {}
+    nodes: dict[str, None] = {}  # nodes only sensed (E/G control pairs) count too
+    pairs: list[tuple[str, str, bool]] = []
+    for e in circuit:
+        t = type(e)
+        kind = kinds.get(t)
+        if kind is None:
+            if issubclass(t, IdealTransformer):
+                kind = 0
+            elif issubclass(t, Coupling):
+                kind = 1
+            elif issubclass(t, TwoTerminal):
+                plain = t.nodes is TwoTerminal.nodes
+                kind = (2 if plain else 3) + (2 if issubclass(t, _CURRENT_DEFINED) else 0)
+            else:
+                kind = 6
+            kinds[t] = kind
+        if kind == 0:
+            pairs.append((e.p1, e.p2, True))
+            pairs.append((e.s1, e.s2, True))
+        elif kind == 1:
+            continue
+        elif kind < 6:
+            pairs.append((e.n1, e.n2, kind < 4))
+            if kind == 2 or kind == 4:
+                continue
+        for n in e.nodes:
+            nodes[n] = None
+    for n1, n2, both in pairs:
+        for p in ((pa, pb) if both else (pa,)):
+            r1 = p.setdefault(n1, n1)
+            while p[r1] != r1:
+                p[r1] = p[p[r1]]
+                r1 = p[r1]
+            r2 = p.setdefault(n2, n2)
+            while p[r2] != r2:
+                p[r2] = p[p[r2]]
+                r2 = p[r2]
+            if r1 != r2:
+                p[r1] = r2
+        nodes[n1] = None
+        nodes[n2] = None
+    nodes.pop("0", None)
+    a, b = ("0" in p and _all_in(p, _root(p, "0"), nodes) for p in (pa, pb))
+    return a, b
 
-    def root(n: str) -> str:
-        parent.setdefault(n, n)
-        while parent[n] != n:
-            parent[n] = parent[parent[n]]  # path halving
-            n = parent[n]
-        return n
 
-    for n1, n2, _, _ in _edges(circuit, current_defined=current_defined):
-        r1, r2 = root(n1), root(n2)
-        if r1 != r2:
-            parent[r1] = r2
-    if "0" not in parent:
-        return False
-    ground = root("0")
-    return all(root(n) == ground for n in circuit.nodes)
+def _all_in(parent: dict[str, str], ground: str, nodes: Iterable[str]) -> bool:
+    return all(_root(parent, n) == ground for n in nodes)
+
+
+def _root(parent: dict[str, str], n: str) -> str:
+    parent.setdefault(n, n)
+    while parent[n] != n:
+        parent[n] = parent[parent[n]]  # path halving
+        n = parent[n]
+    return n
 
 
 def _graph(circuit: Circuit, *, current_defined: bool = True):

@@ -308,3 +308,41 @@ def test_beam_analog_is_structurally_regular():
 
     s = MnaSystem.assemble(beam())
     assert dulmage_mendelsohn(_pattern(s)) == ([], [])
+
+
+def test_grounded_fast_test_agrees_with_the_graph():
+    """The one-pass union-find (both graphs at once) against networkx components."""
+    import networkx as nx
+
+    from analyzer.topology import _edges, _grounded
+
+    def reference(c: Circuit) -> tuple[bool, bool]:
+        out = []
+        for current_defined in (True, False):
+            g = nx.Graph()
+            g.add_nodes_from(c.nodes)
+            g.add_edges_from((a, b) for a, b, _, _ in _edges(c, current_defined=current_defined))
+            out.append("0" in g and all(nx.has_path(g, "0", n) for n in c.nodes))
+        return out[0], out[1]
+
+    circuits = [beam(), beam(transformer="EF"), Circuit()]
+    c = Circuit()  # a node only sensed, a floating island, a current-fed node
+    c.current_source("I1", "0", "a", ac=1.0)
+    c.vcvs("E1", "b", "0", "s", "0", 2.0)
+    c.resistor("Rb", "b", "0", 1.0)
+    circuits.append(c)
+    c = Circuit()
+    c.current_source("I1", "0", "a", ac=1.0)
+    c.resistor("Rab", "a", "b", 1.0)
+    c.current_source("I2", "b", "0", ac=1.0)
+    circuits.append(c)
+    c = Circuit()
+    c.resistor("R1", "a", "b", 1.0)
+    circuits.append(c)
+    c = Circuit()
+    c.transformer("N1", "p", "0", "s1", "s2", 2.0)
+    c.capacitor("C1", "p", "0", 1e-6)
+    c.resistor("R2", "s1", "s2", 1.0)
+    circuits.append(c)
+    for c in circuits:
+        assert _grounded(c) == reference(c), c
