@@ -1221,7 +1221,13 @@ def _reciprocal_bench(form, driven_omega: np.ndarray, w_lo: float, w_hi: float,
             hit = np.abs(grid - driven_omega[near]) <= 1e-12 * grid
             grid[hit] *= 1 + 1e-9
     try:
-        v = form.sweep(grid / _TWO_PI)
+        # big networks: every point solved directly (the modal split would reuse the
+        # slicing this sweep is meant to check); small ones: the full modal sum of the
+        # dense eigen-decomposition (cheap; their completeness rests on the inertia counts)
+        from .reciprocal import MODAL_N
+
+        how = "modal" if form.n <= MODAL_N else "direct"
+        v = form.sweep(grid / _TWO_PI, method=how)
     except AnalyzerError:
         return
     with np.errstate(over="ignore", invalid="ignore"):
@@ -1239,7 +1245,7 @@ def _reciprocal_bench(form, driven_omega: np.ndarray, w_lo: float, w_hi: float,
         # two transmission zeros (not a resonance)? a pole grows on a fine grid
         fine = np.geomspace(a, b, 401)
         try:
-            rf = np.sum(np.abs(form.sweep(fine / _TWO_PI)) ** 2, axis=1)
+            rf = np.sum(np.abs(form.sweep(fine / _TWO_PI, method=how)) ** 2, axis=1)
         except AnalyzerError:
             rf = np.array([np.inf])
         if np.max(rf) >= 1e3 * r[i]:
