@@ -642,5 +642,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def run() -> int:
+    """The console entry point: :func:`main`, then the process ends.
+
+    ``gc.freeze()`` moves every live object out of the cyclic collector's reach, so the
+    interpreter's shutdown does not traverse them all once more (about 45 ms with
+    scipy loaded, a tenth of a short command). Only here, never in :func:`main`, which
+    may be called in-process (tests) where frozen objects would never be freed.
+    """
+    import gc
+
+    rc = main()
+    gc.freeze()
+    return rc
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run())

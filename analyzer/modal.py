@@ -47,6 +47,10 @@ CHECK_POINTS = 3
 #: cost model in units of one point solve: the split is used when
 #: FIXED + PER_MODE·modes + nodes + checks <= GAIN·points
 FIXED_COST, PER_MODE_COST, GAIN = 40.0, 3.0, 0.5
+#: at most this many window modes (their vectors are kept, (n, k))
+MAX_MODES = 400
+#: frequencies evaluated per block (bounds the (block, k) and (block, m) temporaries)
+_BLOCK = 2048
 
 
 def _cheb_nodes(a: float, b: float, m: int) -> np.ndarray:
@@ -126,7 +130,7 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     f_lo = math.sqrt(s_lo) / (2 * math.pi) if s_lo > 0 else 0.0
     f_hi = math.sqrt(s_hi) / (2 * math.pi)
     k = form.count_below(f_hi) - form.count_below(f_lo)
-    if PER_MODE_COST * k > budget:
+    if PER_MODE_COST * k > budget or k > MAX_MODES:
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -176,4 +180,7 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     err = np.max(np.abs(split - direct), axis=1)
     if not np.all(err <= CHECK_RTOL * np.maximum(scale, np.finfo(float).tiny)):
         return None
-    return evaluate(s)
+    out = np.empty((F, TQ.shape[0]), dtype=complex)
+    for i in range(0, F, _BLOCK):
+        out[i:i + _BLOCK] = evaluate(s[i:i + _BLOCK])
+    return out

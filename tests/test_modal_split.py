@@ -77,7 +77,7 @@ def test_split_with_a_phased_drive_and_a_log_grid():
     rf = reciprocal_form(c)
     assert np.any(rf.load.imag != 0)
     fres, _ = rf.eigen(0, 200.0, vectors=False)
-    f = np.geomspace(0.2, 60.0, 500)
+    f = np.geomspace(0.2, 60.0, 3000)  # more than one evaluation block
     f = f[_away(f, fres)]
     probes = ["v0", "v50", "v100"]
     ours = rf.sweep(f, probes, method="split")
