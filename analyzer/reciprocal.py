@@ -123,7 +123,9 @@ def _transformer_row(p1: str, p2: str, s1: str, s2: str, n: float) -> dict[str, 
     for node, c in ((p1, 1.0), (p2, -1.0), (s1, -n), (s2, n)):
         if node != "0":
             row[node] = row.get(node, 0.0) + c
-    return {k: v for k, v in row.items() if v != 0.0}
+    if 0.0 in row.values():  # terminals shared with cancelling coefficients
+        row = {k: v for k, v in row.items() if v != 0.0}
+    return row
 
 
 def _split(circuit: Circuit) -> _Parts | None:
@@ -169,12 +171,17 @@ def _split(circuit: Circuit) -> _Parts | None:
     for f in fs:
         sensed[f.vsense.lower()] = sensed.get(f.vsense.lower(), 0) + 1
     used_e: set[str] = set()
+    by_node: dict[str, list[VCVS]] = {}  # E sources by output node (a linear search)
+    for e in es:
+        for nd in {e.n1, e.n2}:
+            by_node.setdefault(nd, []).append(e)
     for f in fs:
         v = vsrc.get(f.vsense.lower())
         if v is None or sensed[v.key] != 1 or v.n1 == v.n2:
             return None
         match = None
-        for e in es:
+        near = {id(e): e for nd in (v.n1, v.n2) if nd != "0" for e in by_node.get(nd, ())}
+        for e in near.values():
             if e.key in used_e or e.n1 == e.n2 or e.nc1 == e.nc2:
                 continue
             for mid in {e.n1, e.n2} & {v.n1, v.n2}:
