@@ -74,10 +74,14 @@ def _bary_matrix(nodes: np.ndarray, x: np.ndarray) -> np.ndarray:
     return W / W.sum(axis=1, keepdims=True)
 
 
-def node_count(window: float = WINDOW, tol: float = INTERP_TOL) -> int:
+def node_count(window: float, tol: float) -> int:
     """Chebyshev nodes for ``tol`` when the nearest pole is ``window`` half-widths out."""
     rho = window + math.sqrt(window * window - 1.0)
     return int(math.ceil(math.log(1.0 / tol) / math.log(rho))) + 2
+
+
+#: Chebyshev nodes of the remainder (19 for the default window and tolerance)
+NODES = node_count(WINDOW, INTERP_TOL)
 
 
 def _refine(form, lam: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -121,7 +125,7 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     a, b = float(s.min()), float(s.max())
     if not (F >= 2 and b > a):
         return None
-    m = node_count()
+    m = NODES
     budget = GAIN * F - FIXED_COST - m - CHECK_POINTS
     if budget <= 0:
         return None

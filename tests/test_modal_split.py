@@ -109,7 +109,7 @@ def test_too_many_modes_in_the_band_falls_back_to_direct():
 
 
 def test_check_points_reject_a_bad_interpolant(monkeypatch):
-    """Shrink the window (not the node count) so that an excluded mode sits just past
+    """Shrink the window (not the node count, modal.NODES) so that an excluded mode sits just past
     the band: the remainder is no longer smooth enough for the nodes, the check points
     see it, and the sweep is solved directly (still right)."""
     c = beam_analog(120, drive=4)
@@ -128,6 +128,7 @@ def test_check_points_reject_a_bad_interpolant(monkeypatch):
 
 def test_node_count_meets_the_chebyshev_bound():
     """ρ^-(m-2) <= tol with ρ = x + √(x² − 1): the bound the node count is built on."""
+    assert modal.NODES == modal.node_count(modal.WINDOW, modal.INTERP_TOL) == 19
     for x in (1.5, 3.0, 7.0):
         m = modal.node_count(x, 1e-13)
         rho = x + np.sqrt(x * x - 1)
