@@ -42,6 +42,8 @@ INTERP_TOL = 1e-13
 #: largest allowed disagreement of split and direct solutions at the check points,
 #: relative to the probe response there
 CHECK_RTOL = 1e-9
+#: eigenvalues below this fraction of the window's top are rigid-body (zero) modes
+ZERO_RTOL = 1e-10
 #: points solved directly to check the split
 CHECK_POINTS = 3
 #: cost model in units of one point solve: the split is used when
@@ -84,26 +86,33 @@ def node_count(window: float, tol: float) -> int:
 NODES = node_count(WINDOW, INTERP_TOL)
 
 
-def _refine(form, lam: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _refine(form, lam: np.ndarray, Q: np.ndarray, top: float) -> tuple[np.ndarray, np.ndarray]:
     """Sharpen the window's eigenpairs: inverse iteration at each λ, then Rayleigh–Ritz.
 
     Spectrum slicing leaves relative eigenvalue errors ~1e-10 for modes far from a
-    slice's shift, and near a resonance the split is only as good as λ. One step
-    x = (K − λM)⁻¹·M·q per elastic mode through H(ω) (the first-order form's
-    accuracy), then Rayleigh–Ritz on the span of all the vectors with K through its
-    factor, (G·X)ᵀ(G·X)·c = λ·(Xᵀ·M·X)·c, which keeps close or repeated modes
-    M-orthonormal. If the refined basis is degenerate the Lanczos pairs are kept.
+    slice's shift (and rigid-body vectors with elastic content ~1e-7), and near a
+    resonance, or at low frequency for the rigid modes, the split is only as good as
+    the pairs. One step x = (K − σM)⁻¹·M·q per mode through H(ω) (the first-order
+    form's accuracy): σ = λ for an elastic mode, and for a zero eigenvalue a shift a
+    millionth of the lowest positive one (or of ``top``, the window's upper end in
+    rad²/s², when there is none), which damps the elastic content a millionfold. Then
+    Rayleigh–Ritz on the span of all the vectors with K through its factor,
+    (G·X)ᵀ(G·X)·c = λ·(Xᵀ·M·X)·c, which keeps close or repeated modes M-orthonormal.
+    If the refined basis is degenerate the slicing pairs are kept.
     """
     from scipy.linalg import LinAlgError, eigh
 
+    scale = max(float(lam.max(initial=0.0)), top)
+    zero = lam <= ZERO_RTOL * scale
+    positive = lam[~zero]
+    sigma0 = 1e-6 * (float(positive.min()) if positive.size else top)
     X = Q.copy()
-    for i in np.flatnonzero(lam > 0):
-        w = math.sqrt(lam[i]) * (1 + 1e-13)
+    for i in range(lam.size):
+        w = math.sqrt(sigma0) if zero[i] else math.sqrt(lam[i]) * (1 + 1e-13)
         try:
-            z = form._z_rows(np.array([w]), form._rhs(form.M @ Q[:, i]))[0]
-        except AnalyzerError:  # exactly singular at the shift: keep the Lanczos vector
+            x = np.real(form.solve(np.array([w]), form.M @ Q[:, i])[0])
+        except AnalyzerError:  # exactly singular at the shift: keep the slicing vector
             continue
-        x = np.real(z)
         X[:, i] = x / math.sqrt(x @ (form.M @ x))
     GX = np.asarray(form.G @ X)
     B = X.T @ np.asarray(form.M @ X)
@@ -142,7 +151,7 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     found, expected = form.last_certificate
     if found != expected:
         return None
-    lam, Q = _refine(form, lam, Q)
+    lam, Q = _refine(form, lam, Q, s_hi)
     f = form.load
     Tp = Tp.tocsr()
     modal_force = Q.T @ f  # (k,) complex
@@ -152,9 +161,7 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
 
     def remainder(points: np.ndarray) -> np.ndarray:
         """R(s) at ``points`` (s values): (len, n), re-projected against Q."""
-        w = np.sqrt(points)
-        z = form._z_rows(w, form._rhs(f_high))  # z = ω·R
-        x = z / w[:, None]
+        x = form.solve(np.sqrt(points), f_high)
         x -= (x @ MQ) @ Q.T  # x ← P·x (round-off along near modes)
         return x
 
@@ -178,7 +185,7 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     checks = np.array([part[np.argmax(gap[part])] for part in
                        np.array_split(np.arange(mids.size), CHECK_POINTS) if part.size])
     checks = mids[checks]
-    direct = np.asarray(form._z_rows(np.sqrt(checks), form._rhs(f)) @ Tp.T) / np.sqrt(checks)[:, None]
+    direct = np.asarray(form.solve(np.sqrt(checks), f) @ Tp.T)
     split = evaluate(checks)
     scale = np.max(np.abs(direct), axis=1)
     err = np.max(np.abs(split - direct), axis=1)

@@ -1300,6 +1300,15 @@ class ReciprocalForm:
         b[self._q_pos, 1] = -np.imag(f)
         return b
 
+    def solve(self, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """DOF response q = (K − ω²M)⁻¹·f at each ω of ``omega`` (F,) rad/s, all > 0.
+
+        ``f`` (n,) DOF forces (A, real or complex); returns (F, n), solved through the
+        first-order form H(ω) (its accuracy, not K's squared conditioning).
+        """
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        return self._z_rows(w, self._rhs(f)) / w[:, None]
+
     def _sweep_direct(self, omega: np.ndarray, Tp: sp.csr_matrix) -> np.ndarray:
         """Solve H(ω)·[y; z] = [0; −Tᵀi] at every ω; z = ω·q, v = j·T·z.  (F, P) complex."""
         F = omega.size

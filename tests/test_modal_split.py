@@ -133,3 +133,35 @@ def test_node_count_meets_the_chebyshev_bound():
         m = modal.node_count(x, 1e-13)
         rho = x + np.sqrt(x * x - 1)
         assert rho ** -(m - 2) <= 1e-13 < rho ** -(m - 3)
+
+
+def _short_section_beam(n: int, length: float = 525.0) -> Circuit:
+    """The uniform bending-only beam of DOMAIN §6 cut into n sections of length/n
+    (τ = Δx, λ = 2e-9, ν = 100), a 1 A drive at v0: the deck of scripts/bench.py."""
+    lam, nu, ei, mu = 2e-9, 100.0, 1.5e10, 3.49
+    dx = length / n
+    alpha = dx * dx / (lam * nu * nu)
+    c = Circuit(f"{n}-section beam, {dx:g} ft sections")
+    for k in range(n + 1):
+        c.capacitor(f"CM{k}", f"v{k}", "0", lam * mu * dx * (0.5 if k in (0, n) else 1.0))
+    for k in range(n):
+        c.transformer(f"NT{k}", f"v{k + 1}", f"v{k}", f"a{k}", "0", 1.0)
+    for k in range(1, n):
+        c.inductor(f"LB{k}", f"a{k - 1}", f"a{k}", alpha * dx / ei)
+    c.current_source("I1", "0", "v0", ac=1.0)
+    return c
+
+
+def test_split_at_low_frequency_where_rigid_body_modes_dominate():
+    """Far below the first flexural mode the response is the two rigid-body modes;
+    slicing alone leaves their vectors with ~1e-7 elastic content (an eigenvalue of
+    ~1e-8 rad²/s² instead of 0, 3e-9 relative at 1 Hz on this deck), which the
+    refinement must remove. Reference: every point solved through the first-order form."""
+    rf = reciprocal_form(_short_section_beam(2000))
+    f = np.linspace(1.0, 2000.0, 1000)  # the W3 sweep: 10 modes in the window
+    probes = ["v0", "v1000", "v2000"]
+    ours = rf.sweep(f, probes, method="split")
+    assert rf.last_sweep_method == "split"
+    low = f < 20.0  # the first flexural mode is at 84.7 Hz
+    ref = rf.sweep(f[low], probes, method="direct")
+    np.testing.assert_allclose(ours[low], ref, rtol=1e-10)
