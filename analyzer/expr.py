@@ -351,6 +351,25 @@ def evaluate(text: str, params: Mapping[str, float]) -> float:
 
 
 _FLOAT_CHARS = "0123456789.eE+-"
+
+
+def plain_float(text: str) -> float | None:
+    """The value of ``text`` if it is a finite number without a suffix, else None.
+
+    Only strings made of "0-9 . e E + -" are tried: float() reads exactly those of them
+    that the SPICE number grammar reads as a signed number without a suffix (float's
+    other forms, "inf", "nan", "1_000", blanks, non-ASCII digits, all contain another
+    character), so a fast path that takes this value agrees with the full parser.
+    """
+    if text.strip(_FLOAT_CHARS):
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if value - value == 0.0 else None
+
+
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")  # what _tokenize reads as one name
 
 
@@ -358,17 +377,10 @@ def evaluate_lower(text: str, params: Mapping[str, float]) -> float:
     """:func:`evaluate` for ``params`` whose names are all lower-case already."""
     # fast paths, for what an expression most often is (each gives the value the
     # parser would; anything else, or any doubt, goes to the parser):
-    if not text.strip(_FLOAT_CHARS):
-        # a signed number without a suffix: float() reads exactly the strings of
-        # these characters that the tokenizer reads as one number (after a sign)
-        try:
-            value = float(text)
-        except ValueError:
-            pass
-        else:
-            if value - value == 0.0:  # finite
-                return value
-    elif _NAME_RE.match(text):  # a lone parameter name or constant
+    value = plain_float(text)
+    if value is not None:
+        return value
+    if _NAME_RE.match(text):  # a lone parameter name or constant
         key = text.lower()
         if key in _CONSTANTS:
             return _CONSTANTS[key]

@@ -69,7 +69,7 @@ from .circuit import (
     IdealTransformer, Inductor, Resistor, VCCS, VCVS, VoltageSource, ac_point_count, canonical_node,
 )
 from .errors import Location, NetlistError
-from .expr import RESERVED_NAMES, evaluate_lower, parse_number
+from .expr import RESERVED_NAMES, evaluate_lower, parse_number, plain_float
 
 __all__ = ["parse", "parse_file", "parse_value", "write"]
 
@@ -77,9 +77,6 @@ __all__ = ["parse", "parse_file", "parse_value", "write"]
 #: subcircuit instances (``X`` inside ``X``): far beyond any real deck, and an
 #: error message rather than Python's recursion limit
 MAX_NESTING = 50
-
-_FLOAT_CHARS = "0123456789.eE+-"
-
 
 def parse_value(token: str) -> float:
     """Value of a SPICE number such as ``0.183uF``, ``10Meg``, ``-2.5e3``, ``1mil``.
@@ -89,17 +86,9 @@ def parse_value(token: str) -> float:
     ``f``=1e-15, ``mil``=25.4e-6. Letters after the suffix are ignored (units).
     The result is in the base unit of whatever the number means (ohm, farad, ...).
     """
-    # fast path: a token made only of "0-9 . e E + -" that float() reads is a number
-    # in exactly the grammar below, without a suffix (float's other forms, "inf",
-    # "nan", "1_000", blanks, non-ASCII digits, all contain another character)
-    if not token.strip(_FLOAT_CHARS):
-        try:
-            value = float(token)
-        except ValueError:
-            pass
-        else:
-            if value - value == 0.0:  # finite
-                return value
+    value = plain_float(token)  # the common case, exactly as the grammar below reads it
+    if value is not None:
+        return value
     text = token.strip()
     sign = 1.0
     if text[:1] in ("+", "-"):

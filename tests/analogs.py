@@ -5,6 +5,8 @@ independently written beam analog (DOMAIN.md §3, §6) and LC ladder.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from analyzer import Circuit
 
 # DOMAIN §4 / §6: the report's scalings and the uniform GOPHER MARINER midship section
@@ -83,3 +85,29 @@ def lc_ladder(n: int, l: float, c: float, ends: str, drive: int = 1) -> Circuit:
         ckt.inductor(f"L{n}", f"v{n}", "0", l)
     ckt.current_source("I1", "0", f"v{drive}", ac=1.0)
     return ckt
+
+
+def short_section_beam(n: int, length: float = 525.0) -> Circuit:
+    """The uniform bending-only beam of DOMAIN §6 cut into n sections of length/n
+    (τ = Δx, 1:1 transformers, λ = 2e-9, ν = 100), a 1 A drive at v0: the deck of
+    scripts/bench.py (unlike :func:`beam_analog`, whose sections stay 26.25 ft)."""
+    lam, nu, ei, mu = 2e-9, 100.0, 1.5e10, 3.49
+    dx = length / n
+    alpha = dx**2 / (lam * nu**2)
+    ckt = Circuit(f"{n}-section beam, {dx:g} ft sections")
+    for k in range(n + 1):
+        ckt.capacitor(f"CM{k}", f"v{k}", "0", lam * mu * dx * (0.5 if k in (0, n) else 1.0))
+    for k in range(n):
+        ckt.transformer(f"NT{k}", f"v{k + 1}", f"v{k}", f"a{k}", "0", 1.0)
+    for k in range(1, n):
+        ckt.inductor(f"LB{k}", f"a{k - 1}", f"a{k}", alpha * dx / ei)
+    ckt.current_source("I1", "0", "v0", ac=1.0)
+    return ckt
+
+
+def away_from(f: np.ndarray, res: np.ndarray, rel: float) -> np.ndarray:
+    """Mask of the frequencies ``f`` farther than ``rel``·r from every resonance r > 0."""
+    mask = np.ones(f.shape, bool)
+    for r in res[res > 0]:
+        mask &= np.abs(f - r) > rel * r
+    return mask

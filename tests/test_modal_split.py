@@ -13,7 +13,7 @@ import analyzer.modal as modal
 from analyzer.circuit import Circuit
 from analyzer.reciprocal import reciprocal_form
 from analyzer.sweep import sweep
-from analogs import beam_analog
+from analogs import away_from, beam_analog, short_section_beam
 
 KAG, RJ = 1.0e8, 9160.0  # the test values of tests/test_reciprocal.py
 SPRUNG = (60, 45.81, 68715.0, None)
@@ -27,10 +27,7 @@ VARIANTS = {
 
 
 def _away(f: np.ndarray, res: np.ndarray, rel: float = 1e-3) -> np.ndarray:
-    mask = np.ones(f.shape, bool)
-    for r in res[res > 0]:
-        mask &= np.abs(f - r) > rel * r
-    return mask
+    return away_from(f, res, rel)
 
 
 def _assert_equals_mna(c: Circuit, f: np.ndarray, ours: np.ndarray, probes: list[str],
@@ -135,29 +132,12 @@ def test_node_count_meets_the_chebyshev_bound():
         assert rho ** -(m - 2) <= 1e-13 < rho ** -(m - 3)
 
 
-def _short_section_beam(n: int, length: float = 525.0) -> Circuit:
-    """The uniform bending-only beam of DOMAIN §6 cut into n sections of length/n
-    (τ = Δx, λ = 2e-9, ν = 100), a 1 A drive at v0: the deck of scripts/bench.py."""
-    lam, nu, ei, mu = 2e-9, 100.0, 1.5e10, 3.49
-    dx = length / n
-    alpha = dx * dx / (lam * nu * nu)
-    c = Circuit(f"{n}-section beam, {dx:g} ft sections")
-    for k in range(n + 1):
-        c.capacitor(f"CM{k}", f"v{k}", "0", lam * mu * dx * (0.5 if k in (0, n) else 1.0))
-    for k in range(n):
-        c.transformer(f"NT{k}", f"v{k + 1}", f"v{k}", f"a{k}", "0", 1.0)
-    for k in range(1, n):
-        c.inductor(f"LB{k}", f"a{k - 1}", f"a{k}", alpha * dx / ei)
-    c.current_source("I1", "0", "v0", ac=1.0)
-    return c
-
-
 def test_split_at_low_frequency_where_rigid_body_modes_dominate():
     """Far below the first flexural mode the response is the two rigid-body modes;
     slicing alone leaves their vectors with ~1e-7 elastic content (an eigenvalue of
     ~1e-8 rad²/s² instead of 0, 3e-9 relative at 1 Hz on this deck), which the
     refinement must remove. Reference: every point solved through the first-order form."""
-    rf = reciprocal_form(_short_section_beam(2000))
+    rf = reciprocal_form(short_section_beam(2000))
     f = np.linspace(1.0, 2000.0, 1000)  # the W3 sweep: 10 modes in the window
     probes = ["v0", "v1000", "v2000"]
     ours = rf.sweep(f, probes, method="split")

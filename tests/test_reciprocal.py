@@ -19,7 +19,7 @@ from analyzer.errors import SingularCircuitError
 from analyzer.mna import MnaSystem
 from analyzer.reciprocal import ReciprocalForm, reciprocal_form
 from analyzer.sweep import sweep
-from analogs import beam_analog
+from analogs import away_from, beam_analog
 
 # DOMAIN §4 / §6: scalings and the uniform GOPHER MARINER midship section
 LAM, NU, TAU = 2e-9, 100.0, 26.25
@@ -110,10 +110,7 @@ VARIANTS = {
 
 
 def _away(f: np.ndarray, res: np.ndarray, rel: float = 1e-2) -> np.ndarray:
-    mask = np.ones(f.shape, bool)
-    for r in res[res > 0]:
-        mask &= np.abs(f - r) > rel * r
-    return mask
+    return away_from(f, res, rel)
 
 
 @pytest.fixture(scope="module", params=list(VARIANTS))

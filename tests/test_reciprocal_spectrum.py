@@ -8,22 +8,12 @@ import pytest
 from analyzer import reciprocal as rec
 from analyzer.circuit import Circuit
 from analyzer.reciprocal import reciprocal_form
+from analogs import short_section_beam
 
 
 def beam(n: int) -> Circuit:
     """Uniform free-free bending-only beam analog of n sections (scripts/bench.py's deck)."""
-    lam, nu, length, ei, mu = 2e-9, 100.0, 525.0, 1.5e10, 3.49
-    dx = length / n
-    alpha = dx**2 / (lam * nu**2)
-    ckt = Circuit(f"beam {n}")
-    for k in range(n + 1):
-        ckt.capacitor(f"CM{k}", f"v{k}", "0", lam * mu * dx * (0.5 if k in (0, n) else 1.0))
-    for k in range(n):
-        ckt.transformer(f"NT{k}", f"v{k + 1}", f"v{k}", f"a{k}", "0", 1.0)
-    for k in range(1, n):
-        ckt.inductor(f"LB{k}", f"a{k - 1}", f"a{k}", alpha * dx / ei)
-    ckt.current_source("I1", "0", "v0", ac=1.0)
-    return ckt
+    return short_section_beam(n)
 
 
 @pytest.mark.parametrize("n", [300, 600])
