@@ -323,6 +323,14 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
         extra = {k: v for k, v in doc.items() if k not in ("work_s", "points")}
         return Row(workload, variant, work, pts_out, 1e3 * work / pts_out if pts_out else None, peak, note, extra)
 
+    def sweep_deck(workload: str, n: int, points: int) -> str:
+        """Write the n-section deck and time ``analyzer sweep`` of it (bow, midship and
+        stern probes) as the workload's process row; returns the deck's path."""
+        deck = deck_file(f"beam{n}.cir", beam_deck(n, points))
+        rows.append(cli_row(workload, ["sweep", deck, "--probe", "v0", "--probe", f"v{n // 2}", "--probe",
+                                       f"v{n}", "-o", os.path.join(tmp, f"{workload.lower()}.csv")], points))
+        return deck
+
     # W1: modes of the nonuniform GOPHER MARINER with a 10 % sprung mass, vs the import floor
     model = ROOT / "models" / "gopher_nonuniform_sprung10.toml"
     wall, peak, rc, _ = run_measured([sys.executable, "-c", "import numpy, scipy.sparse"])
@@ -334,10 +342,7 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
 
     # W2: sweep, 150 sections, 2,000 points
     n2, p2 = S["w2"]
-    d2 = deck_file(f"beam{n2}.cir", beam_deck(n2, p2))
-    mid2 = n2 // 2
-    rows.append(cli_row("W2", ["sweep", d2, "--probe", "v0", "--probe", f"v{mid2}", "--probe", f"v{n2}",
-                               "-o", os.path.join(tmp, "w2.csv")], p2))
+    d2 = sweep_deck("W2", n2, p2)
     rows.append(child_row("W2", "reciprocal (in-process)", "recip-sweep", d2))
     rows.append(child_row("W2", "naive splu loop (in-process)", "naive", d2,
                           str(0 if full_baselines else min(naive_points or p2, p2)), scale_to=p2))
@@ -354,10 +359,7 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
 
     # W3: sweep, 2,000 sections, 1,000 points
     n3, p3 = S["w3"]
-    d3 = deck_file(f"beam{n3}.cir", beam_deck(n3, p3))
-    mid3 = n3 // 2
-    rows.append(cli_row("W3", ["sweep", d3, "--probe", "v0", "--probe", f"v{mid3}", "--probe", f"v{n3}",
-                               "-o", os.path.join(tmp, "w3.csv")], p3))
+    d3 = sweep_deck("W3", n3, p3)
     rows.append(child_row("W3", "reciprocal sweep (in-process)", "recip-sweep", d3))
     rows.append(child_row("W3", "reciprocal, every point solved (in-process)", "recip-sweep", d3, "direct"))
     rows.append(child_row("W3", "naive splu loop (in-process)", "naive", d3,
