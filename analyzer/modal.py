@@ -142,12 +142,13 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     s_lo, s_hi = c - WINDOW * h, c + WINDOW * h
     f_lo = math.sqrt(s_lo) / (2 * math.pi) if s_lo > 0 else 0.0
     f_hi = math.sqrt(s_hi) / (2 * math.pi)
-    k = form.count_below(f_hi) - form.count_below(f_lo)
+    counts = (form.count_below(f_lo), form.count_below(f_hi))
+    k = counts[1] - counts[0]
     if PER_MODE_COST * k > budget or k > MAX_MODES:
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        lam, Q = form.eigenpairs(f_lo, f_hi)
+        lam, Q = form.eigenpairs(f_lo, f_hi, counts=counts)
     found, expected = form.last_certificate
     if found != expected:
         return None

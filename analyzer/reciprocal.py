@@ -744,20 +744,23 @@ class ReciprocalForm:
         raise AnalyzerError("could not bound the spectrum")
 
     # ---- eigen -------------------------------------------------------------------------
-    def eigenpairs(self, fmin_hz: float, fmax_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    def eigenpairs(self, fmin_hz: float, fmax_hz: float, *,
+                   counts: tuple[int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Eigenpairs of K − ω²M with frequency in ``[fmin_hz, fmax_hz)`` (Hz), ascending.
 
         Returns ``(λ (k,) rad²/s², Q (n, k))``, Q's columns M-orthonormal. The number found
         is checked against :meth:`count_below` at both ends (``last_certificate``; a
-        mismatch is a RuntimeWarning). :meth:`residual_norms` of the returned pair comes
-        free where the route computed the residuals (inverse iteration).
+        mismatch is a RuntimeWarning); ``counts``: those two counts, when the caller has
+        them already. :meth:`residual_norms` of the returned pair comes free where the
+        route computed the residuals (inverse iteration).
         """
         self._last_residuals = None
         if not fmax_hz >= fmin_hz:
             raise ValueError(f"need fmin <= fmax, got {fmin_hz!r}, {fmax_hz!r}")
         lo = (2 * math.pi * max(fmin_hz, 0.0)) ** 2
-        c_lo = self.count_below(fmin_hz)
-        c_hi = self.count_below(fmax_hz)
+        if counts is None:
+            counts = (self.count_below(fmin_hz), self.count_below(fmax_hz))
+        c_lo, c_hi = counts
         expected = c_hi - c_lo
         if expected == 0:
             self.last_certificate = (0, 0)
