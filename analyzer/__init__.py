@@ -22,6 +22,8 @@ The names most used are importable from here::
 - :func:`load_model` (:mod:`analyzer.mechanics.modelfile`): a beam / sprung-mass model (TOML);
 - :func:`solve_modes` (:mod:`analyzer.mechanics.solve`): its modes by the analog, the lumped
   model or exact theory;
+- :func:`study` (:mod:`analyzer.mechanics.study`): a parameter study, a pandas DataFrame of
+  the modes of many configurations;
 - the errors: :class:`AnalyzerError` and its subclasses.
 """
 from .errors import (
@@ -41,6 +43,7 @@ _SOURCES = {
     "find_resonances": "analyzer.analysis.resonance",
     "load_model": "analyzer.mechanics.modelfile",
     "solve_modes": "analyzer.mechanics.solve",
+    "study": "analyzer.mechanics.study.engine",
 }
 
 
@@ -49,5 +52,5 @@ __getattr__, __dir__ = lazy_names(__name__, _SOURCES, globals())
 
 __all__ = [
     "AcSpec", "AnalyzerError", "Circuit", "Location", "ModelError", "NetlistError",
-    "SingularCircuitError", "TopologyError", "find_resonances", "load_model", "solve_modes", "sweep",
+    "SingularCircuitError", "TopologyError", "find_resonances", "load_model", "solve_modes", "study", "sweep",
 ]

@@ -102,8 +102,9 @@ class Circuit:
     def capacitor(self, name: str, n1: str, n2: str, value: float) -> Capacitor:
         return self.add(Capacitor(name, n1, n2, float(value)))
 
-    def inductor(self, name: str, n1: str, n2: str, value: float) -> Inductor:
-        return self.add(Inductor(name, n1, n2, float(value)))
+    def inductor(self, name: str, n1: str, n2: str, value: float, loss_factor: float = 0.0) -> Inductor:
+        """``loss_factor`` η > 0: a hysteretic inductor, complex inductance L/(1 + iη)."""
+        return self.add(Inductor(name, n1, n2, float(value), loss_factor=float(loss_factor)))
 
     def coupling(self, name: str, inductor1: str, inductor2: str, k: float) -> Coupling:
         return self.add(Coupling(name, inductor1, inductor2, float(k)))
@@ -165,5 +166,6 @@ class Circuit:
                     )
 
     def is_lossless(self) -> bool:
-        """True when the circuit has no resistor (nothing dissipates energy)."""
-        return not any(isinstance(e, Resistor) for e in self._elements.values())
+        """True when the circuit has no resistor and no hysteretic inductor (nothing dissipates energy)."""
+        return not any(isinstance(e, Resistor) or (isinstance(e, Inductor) and e.loss_factor)
+                       for e in self._elements.values())

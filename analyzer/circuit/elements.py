@@ -130,18 +130,34 @@ class Capacitor(TwoTerminal):
 
 @dataclass
 class Inductor(TwoTerminal):
+    """An inductor; ``loss_factor`` η > 0 makes it hysteretic: complex inductance L/(1 + iη).
+
+    A spring K·(1 + iη) (structural damping) has the flexibility 1/(K·(1 + iη)), so its
+    analog is L/(1 + iη): a loss independent of frequency that no R, L, C network has
+    (and no SPICE deck can write).
+    """
+
     value: float = 0.0  # henry
+    loss_factor: float = field(default=0.0, kw_only=True)
     letter: ClassVar[str] = "L"
     has_branch: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _check_positive(self.name, "inductance", self.value, self.location)
+        if not (math.isfinite(self.loss_factor) and self.loss_factor >= 0):
+            raise NetlistError(f"{self.name}: loss factor must be a non-negative number, got "
+                               f"{self.loss_factor!r}", self.location)
+
+    @property
+    def inductance(self) -> complex | float:
+        """L/(1 + iη) (henry); ``value`` itself when lossless."""
+        return self.value / (1.0 + 1j * self.loss_factor) if self.loss_factor else self.value
 
     def stamp(self, s: Stamper) -> None:
         k = s.branch(self.name)
         self._stamp_branch_incidence(s, k)
-        s.c(k, k, -self.value)  # V(n1) − V(n2) − jωL·I = 0
+        s.c(k, k, -self.inductance)  # V(n1) − V(n2) − jωL·I = 0
 
 
 @dataclass

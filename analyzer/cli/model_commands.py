@@ -20,6 +20,10 @@ def cmd_build(args) -> None:
     from ..mechanics.solve import analog_band_hz
 
     model = load_model(args.model)
+    if model.loss_factor:
+        raise CliError(f"{args.model}: damping.loss_factor: a netlist has no hysteretic (complex) inductance, "
+                       "so the analog of a model with a loss factor cannot be written; remove [damping] to "
+                       "build the undamped analog")
     # the .ac line spans the model's elastic modes, so the netlist sweeps as it is
     fmin, fmax = analog_band_hz(model)
     compiled = compile_model(model, ac=AcSpec("lin", args.points, fmin, fmax))
@@ -47,7 +51,7 @@ def _plural(n: int, word: str) -> str:
 
 
 def _damped(model) -> bool:
-    return any(s.damping is not None for s in model.sprung_masses)
+    return model.damped
 
 
 def _modes_json(args, model, modes) -> str:
@@ -166,6 +170,9 @@ def cmd_response(args) -> None:
         which = ", ".join(f"#{i + 1}" for i in curves.damped_ignored)
         print(f"{args.model}: warning: the damper of sprung mass {which} is ignored: Equation 3 gives the "
               "undamped natural frequencies (use modes --method lumped for the damped ones)", file=sys.stderr)
+    if model.loss_factor:
+        print(f"{args.model}: warning: damping.loss_factor is ignored: the receptances and Equation 3 are "
+              "undamped (use modes --method lumped for the damped modes)", file=sys.stderr)
     if curves.other_sprung:
         where = ", ".join(str(model.sprung_masses[i].station) for i in curves.other_sprung)
         print(f"{args.model}: warning: sprung masses at station(s) {where} are left out of the bare "

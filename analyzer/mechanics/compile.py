@@ -148,6 +148,8 @@ def compile_model(model: Model, drive_station: int = 0, title: str | None = None
         raise ModelError(f"drive_station: {drive_station} is out of range 0..{n}")
     lam, nu, tau = sc.lam, sc.nu, sc.tau
     ratio = beam.dx / tau
+    # hysteretic damping: every stiffness K(1 + iη), i.e. every flexibility inductor L/(1 + iη)
+    eta = model.loss_factor
     c = Circuit(title if title is not None else model.title, ac=ac)
     c.notes.extend(_notes(model, drive_station))
     meaning: dict[str, NodeMeaning] = {}
@@ -159,19 +161,19 @@ def compile_model(model: Model, drive_station: int = 0, title: str | None = None
         lever = f"v{k + 1}"
         if beam.has_shear:
             lever = f"w{k}"
-            c.inductor(f"Ls{k}", f"v{k + 1}", lever, sc.beta * beam.shear_flexibility[k])
+            c.inductor(f"Ls{k}", f"v{k + 1}", lever, sc.beta * beam.shear_flexibility[k], loss_factor=eta)
             meaning[lever] = NodeMeaning("lever", k)
         c.transformer(f"Nt{k}", lever, f"v{k}", f"a{k}", "0", ratio)
         meaning[f"a{k}"] = NodeMeaning("rotation", k)
     for j, f in enumerate(beam.bending_flexibility, start=1):
-        c.inductor(f"Lb{j}", f"a{j - 1}", f"a{j}", sc.alpha * f)
+        c.inductor(f"Lb{j}", f"a{j - 1}", f"a{j}", sc.alpha * f, loss_factor=eta)
     if beam.rotary_inertia is not None:
         for k, J in enumerate(beam.rotary_inertia):
             if J > 0:
                 c.capacitor(f"Cj{k}", f"a{k}", "0", lam * J / tau**2)
     for i, s in enumerate(model.sprung_masses):
         node = f"u{i}"
-        c.inductor(f"Lk{i}", f"v{s.station}", node, 1.0 / (lam * nu**2 * s.K))
+        c.inductor(f"Lk{i}", f"v{s.station}", node, 1.0 / (lam * nu**2 * s.K), loss_factor=eta)
         if s.damping is not None:
             c.resistor(f"Rd{i}", f"v{s.station}", node, 1.0 / (lam * nu * s.damping))
         c.capacitor(f"Cs{i}", node, "0", lam * s.mass)
@@ -288,7 +290,7 @@ def modes_from_resonances(compiled: CompiledCircuit, resonances: Iterable[Any],
     x = beam.x
     nodes = list(compiled.station_nodes) + list(compiled.sprung_nodes)
     ns = len(compiled.station_nodes)
-    damped = any(s.damping is not None for s in model.sprung_masses)
+    damped = model.damped
     J = beam.rotary_inertia
     rot_nodes = [f"a{k}" for k in range(beam.sections)] if J is not None else []
     sprung_m = np.array([s.mass for s in model.sprung_masses])

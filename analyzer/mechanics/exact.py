@@ -432,6 +432,9 @@ def exact_model_modes(model, max_cpm: float | None = None, n_modes: int | None =
         )
     if beam.rotary_inertia is not None:
         raise ModelError("method exact: rotary inertia is not covered; use method lumped or analog")
+    if model.loss_factor > 0:
+        raise ModelError("method exact: damping.loss_factor: the continuous theory here is undamped; "
+                         "use method lumped or analog (complex modes)")
     damped = [i for i, s in enumerate(model.sprung_masses) if s.damping is not None]
     if damped:
         raise ModelError(

@@ -306,6 +306,7 @@ def lumped_modes(
     max_cpm: float | None = None,
     *,
     damped: bool | None = None,
+    loss_factor: float = 0.0,
 ) -> list[Mode]:
     """Elastic modes of the lumped model, ascending; ``max_cpm`` drops higher ones.
 
@@ -313,13 +314,14 @@ def lumped_modes(
     M·q̈ + C·q̇ + K·q = 0: ``omega`` is the damped natural frequency ω_d, ``s`` the
     eigenvalue; every oscillating mode (Im s > 0) is returned, over-damped ones (real
     s) cannot be (see :func:`overdamped_count`). ``damped=False`` ignores the dampers
-    (undamped modes).
+    (undamped modes). ``loss_factor`` η > 0 (hysteretic damping, K → K·(1 + iη)) gives
+    complex modes too.
     """
     system = assemble(beam, sprung)
     if damped is None:
-        damped = system.damped
+        damped = system.damped or loss_factor > 0
     if damped:
-        return _damped_modes(system, max_cpm)
+        return _damped_modes(system, max_cpm, loss_factor)
     omega, vec = lumped_frequencies_and_vectors(system)
     frac = sprung_energy_fractions(system, vec)
     modes = []
@@ -331,16 +333,17 @@ def lumped_modes(
     return modes
 
 
-def damped_system_modes(system: LumpedSystem):
-    """:class:`~analyzer.mechanics.damped.ComplexModes` of an assembled lumped system."""
+def damped_system_modes(system: LumpedSystem, loss_factor: float = 0.0):
+    """:class:`~analyzer.mechanics.damped.ComplexModes` of an assembled lumped system
+    (``loss_factor``: hysteretic damping η, K → K·(1 + iη))."""
     from .damped import complex_modes
 
     C = system.C if system.C is not None else np.zeros_like(system.M)
-    return complex_modes(system.K, C, system.M, factor=system.A)
+    return complex_modes(system.K, C, system.M, factor=system.A, loss_factor=loss_factor)
 
 
-def _damped_modes(system: LumpedSystem, max_cpm: float | None) -> list[Mode]:
-    cm = damped_system_modes(system)
+def _damped_modes(system: LumpedSystem, max_cpm: float | None, loss_factor: float = 0.0) -> list[Mode]:
+    cm = damped_system_modes(system, loss_factor)
     frac = sprung_energy_fractions(system, cm.vectors)
     ny = system.y.size
     modes = []
@@ -353,9 +356,10 @@ def _damped_modes(system: LumpedSystem, max_cpm: float | None) -> list[Mode]:
     return modes
 
 
-def overdamped_count(beam: Beam, sprung: tuple[SprungMass, ...] | list[SprungMass] = ()) -> int:
+def overdamped_count(beam: Beam, sprung: tuple[SprungMass, ...] | list[SprungMass] = (),
+                     loss_factor: float = 0.0) -> int:
     """How many modes of the damped model do not oscillate (real eigenvalue pairs, ζ ≥ 1)."""
     system = assemble(beam, sprung)
-    if not system.damped:
+    if not system.damped and not loss_factor > 0:
         return 0
-    return damped_system_modes(system).overdamped.size // 2
+    return damped_system_modes(system, loss_factor).overdamped.size // 2

@@ -452,12 +452,17 @@ class Scaling:
 # ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Model:
-    """A beam with its sprung masses and the scaling used to build its analog."""
+    """A beam with its sprung masses and the scaling used to build its analog.
+
+    ``loss_factor`` η ≥ 0: hysteretic (structural) damping, every stiffness K → K·(1 + iη)
+    (docs/theory.md §7.4; TOML ``[damping] loss_factor``); 0 for none.
+    """
 
     title: str
     beam: Beam
     sprung_masses: tuple[SprungMass, ...] = ()
     scaling: Scaling | None = None  # None: the report's λ = 2e-9, ν = 100 with τ = Δx
+    loss_factor: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.beam, Beam):
@@ -476,3 +481,13 @@ class Model:
         if not isinstance(self.scaling, Scaling):
             raise ModelError(f"scaling: must be a Scaling, got {type(self.scaling).__name__}")
         object.__setattr__(self, "title", str(self.title))
+        eta = self.loss_factor
+        if isinstance(eta, bool) or not isinstance(eta, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(float(eta)) or eta < 0:
+            raise ModelError(f"damping.loss_factor: must be a non-negative number, got {eta!r}")
+        object.__setattr__(self, "loss_factor", float(eta))
+
+    @property
+    def damped(self) -> bool:
+        """True when the model has a damper or a hysteretic loss factor (complex modes)."""
+        return self.loss_factor > 0 or any(s.damping is not None for s in self.sprung_masses)

@@ -29,6 +29,8 @@ Schema (units as in :mod:`analyzer.mechanics.model`)::
     damping = 300.0                # optional damper in parallel with the spring, ton-sec/ft
                                    # (> 0; omit it for none)
     name = "engine"                # optional
+    [damping]                      # optional
+    loss_factor = 0.02             # hysteretic damping: every stiffness K -> K(1 + i*loss_factor)
     [scaling]                      # optional: default lambda = 2e-9, nu = 100, tau = dx
     lambda = 2e-9
     nu = 100
@@ -59,7 +61,7 @@ from .model import (
 )
 from .stations import did_you_mean
 
-TOP_KEYS = {"title", "description", "beam", "sprung_mass", "scaling"}
+TOP_KEYS = {"title", "description", "beam", "sprung_mass", "scaling", "damping"}
 UNIFORM_KEYS = {"sections", "length", "EI", "mu", "KAG", "rotary_inertia_per_length"}
 TABLE_KEYS = {"sections", "length", "dx", "masses", "bending_flexibility", "shear_flexibility",
               "rotary_inertia"}
@@ -67,6 +69,7 @@ CSV_KEYS = {"data", "table", "shear", "length", "dx", "sections", "rotary_inerti
 BEAM_KEYS = UNIFORM_KEYS | TABLE_KEYS | CSV_KEYS
 SPRUNG_KEYS = {"station", "mass", "fraction", "K", "omega0", "f0_cpm", "f0_hz", "damping", "name"}
 SCALING_KEYS = {"lambda", "nu", "tau", "alpha", "beta"}
+DAMPING_KEYS = {"loss_factor"}
 #: most sections a model file may have: every method assembles dense matrices (memory ~N²,
 #: time ~N³; N = 1000 with shear takes about a minute), and a typo such as
 #: sections = 100000000 must be an error, not an out-of-memory kill
@@ -286,6 +289,18 @@ def _scaling(ctx: _Ctx, t: Any, beam: Beam) -> Scaling:
     return scaling
 
 
+def _damping(ctx: _Ctx, t: Any) -> float:
+    if not isinstance(t, dict):
+        raise ctx.error("damping: must be a table ([damping])")
+    _unknown(ctx, t, DAMPING_KEYS, "damping.", "[damping]")
+    eta = _number(ctx, t, "loss_factor", "damping.")
+    if eta is None:
+        raise ctx.error("damping.loss_factor: missing (the hysteretic loss factor; omit [damping] for none)")
+    if not (eta >= 0 and eta < float("inf")):
+        raise ctx.error(f"damping.loss_factor: must be a non-negative number, got {eta!r}")
+    return eta
+
+
 #: warnings already shown (a model loaded twice in one run warns once)
 _WARNED: dict = {}
 
@@ -324,8 +339,9 @@ def parse_model(data: dict, path: str | Path | None = None, text: str | None = N
     beam = _beam(ctx, data["beam"], base)
     sprung = _sprung(ctx, data.get("sprung_mass", []), beam)
     scaling = _scaling(ctx, data["scaling"], beam) if "scaling" in data else Scaling(2e-9, 100.0, beam.dx)
+    loss = _damping(ctx, data["damping"]) if "damping" in data else 0.0
     try:
-        model = Model(title, beam, sprung, scaling)
+        model = Model(title, beam, sprung, scaling, loss)
     except ModelError as exc:  # pragma: no cover - everything is checked above
         raise ctx.error(exc.message) from None
     from .compile import check_analog_values

@@ -3,6 +3,7 @@ reads back as an equal circuit, every float exact."""
 from __future__ import annotations
 
 from ..builder import Circuit
+from ...errors import NetlistError
 from ..elements import (
     CCCS, CCVS, VCCS, VCVS, Capacitor, Coupling, CurrentSource, Element, IdealTransformer,
     Inductor, Resistor, VoltageSource,
@@ -28,6 +29,9 @@ def _element_line(e: Element) -> str:
     def nodes(*ns: str) -> str:
         return " ".join(_safe(n, "node name") for n in ns)
 
+    if isinstance(e, Inductor) and e.loss_factor:
+        raise NetlistError(f"cannot write element {e.name!r}: a hysteretic inductor (loss factor "
+                           f"{e.loss_factor!r}, complex inductance) has no netlist form")
     if isinstance(e, (Resistor, Capacitor, Inductor)):
         return f"{name} {nodes(e.n1, e.n2)} {e.value!r}"
     if isinstance(e, Coupling):

@@ -1,0 +1,283 @@
+"""The lumped method for many configurations of one beam at once, each list certified by inertia.
+
+Configurations of one beam differ only in their sprung masses, so the beam is solved once:
+its modes Φ (mass-normalised over the massive DOFs, the two rigid-body modes included) and
+frequencies Ω from the factored form of :mod:`analyzer.mechanics.lumped` (the SVD of
+A_eff·L⁻ᵀ). In the coordinates q = Φ·a (beam) and ζ_i = √m_i·z_i (sprung masses) the mass
+matrix is I and the stiffness of a configuration is
+
+    H = diag(Ω², 0) + Σ_i K_i·v_i·v_iᵀ,   v_i = [−Φ(P_i); e_i/√m_i]
+
+(the spring energy ½K_i(z_i − y_{P_i})², Φ(P_i) the row of Φ at sprung mass i's station):
+exactly the lumped K − ω²M of :func:`~analyzer.mechanics.lumped.assemble`, with no modal
+truncation. The H of every configuration are stacked and solved by one batched ``eigh``
+[C, n, n], n = (massive beam DOFs) + S; the two smallest eigenvalues are the rigid-body
+modes. Mode shapes: y = Φ_y·a at the stations, z = ζ/√m; the sprung masses' share of the
+kinetic energy is |ζ|² (a unit vector in mass-normalised coordinates).
+
+**Certificate** (independent of the ``eigh``): the number of natural frequencies below ω
+(rigid-body modes included) is the number of negative eigenvalues of K − ω²M (Sylvester).
+Eliminating the sprung masses (Haynsworth's inertia additivity, twice) gives
+
+    n₋(K − ω²M) = n₋(K_b − ω²M_b) + n₋(diag(S_i(ω)) − R(ω)),
+
+where K_b − ω²M_b is the bare beam (its count from :func:`~analyzer.mechanics.lumped.inertia`,
+a banded LDLᵀ-equivalent of the physical matrices, once per beam), R(ω) [S, S] the bare beam's
+receptance (K_b − ω²M_b)⁻¹ between the sprung masses' stations (one dense solve per beam),
+and S_i(ω) = 1/(m_i ω²) − 1/K_i each sprung mass's own receptance (docs/theory.md §1, the
+picture of Equation 3). So each configuration's count costs an S × S eigenvalue problem. When
+a sign is within round-off (a natural frequency or an f0 at the count's ω) the configuration
+is counted again on its own assembled K − ω²M (:func:`~analyzer.mechanics.lumped.inertia`),
+and a count that is still uncertain is an error: the listed modes' edge is ambiguous there.
+
+Configurations with dampers or a loss factor are solved one by one (the complex modes of
+:func:`~analyzer.mechanics.lumped.damped_system_modes`), complete when the quadratic
+eigenproblem's 2E roots are all accounted for (oscillating pairs and over-damped real roots).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from ...errors import ModelError
+from ..lumped import (
+    assemble, condensed, damped_system_modes, inertia, sprung_energy_fractions,
+)
+from ..model import Beam, SprungMass
+from ..modes import ADDED_FRACTION, NODE_THRESHOLD, make_mode, real_mode_vector
+from ..paths import SprungArrays
+
+TWO_PI = 2.0 * math.pi
+#: a count's sign closer to zero than this (relative) is re-counted on the assembled matrix
+COUNT_RTOL = 1e-10
+#: eigenvalues of H below this × the largest are the rigid-body modes
+RIGID_RTOL = 1e-12
+
+
+def cpm_to_omega(cpm: float) -> float:
+    return cpm * TWO_PI / 60.0
+
+
+@dataclass(frozen=True, eq=False)
+class BeamBasis:
+    """A bare beam's modes in the form the batch needs.
+
+    ``omega2`` [n_m]: Ω² (the two rigid-body modes last, exactly 0); ``phi_y`` [N+1, n_m]:
+    the mass-normalised modes at the stations; ``beam``; ``system``: its assembled
+    :class:`~analyzer.mechanics.lumped.LumpedSystem`.
+    """
+
+    beam: Beam
+    omega2: np.ndarray
+    phi_y: np.ndarray
+    system: object
+
+    @classmethod
+    def of(cls, beam: Beam) -> "BeamBasis":
+        system = assemble(beam, ())
+        A_eff, M_mm, keep = condensed(system)
+        try:
+            L = np.linalg.cholesky(M_mm)
+        except np.linalg.LinAlgError:
+            raise ModelError("beam: mass matrix is not positive definite") from None
+        B = sla.solve_triangular(L, A_eff.T, lower=True).T  # A_eff·L⁻ᵀ
+        _, s, Vt = sla.svd(B, full_matrices=True, lapack_driver="gesvd")
+        n_m = keep.size
+        omega2 = np.zeros(n_m)
+        n_el = min(s.size, n_m - 2)
+        omega2[:n_el] = s[:n_el] ** 2  # rows past n_el of Vt: the null space (rigid-body modes)
+        phi = sla.solve_triangular(L, Vt.T, lower=True, trans="T")  # L⁻ᵀ·Ψ: M-orthonormal
+        ypos = np.searchsorted(keep, system.y)
+        return cls(beam=beam, omega2=omega2, phi_y=phi[ypos], system=system)
+
+    def receptance(self, omega: float, stations: np.ndarray) -> tuple[np.ndarray, int, bool]:
+        """``(R, n_neg, certain)`` at ω (rad/s): R = (K_b − ω²M_b)⁻¹ between ``stations``
+        [k, k] from a dense solve of the bare beam's physical matrices, and the bare beam's
+        inertia count."""
+        count, certain = inertia(self.system, omega)
+        sys_ = self.system
+        H = sys_.K - omega * omega * sys_.M
+        rhs = np.zeros((H.shape[0], stations.size))
+        rhs[sys_.y[stations], np.arange(stations.size)] = 1.0
+        try:
+            X = sla.solve(H, rhs, assume_a="sym")
+        except (np.linalg.LinAlgError, sla.LinAlgError):
+            return np.zeros((stations.size, stations.size)), count, False
+        return X[sys_.y[stations]], count, certain
+
+
+@dataclass
+class Rows:
+    """Long-form result columns of some configurations (one entry per mode).
+
+    ``config`` [R] (index into the batch), ``mode`` [R] (1-based), ``cpm`` [R], ``nodes`` [R]
+    (−1: the hull at rest), ``added`` [R], ``fraction`` [R], ``zeta`` [R] (0 when undamped);
+    ``certified`` [C]: each configuration's certified mode count; ``overdamped`` [C].
+    """
+
+    config: np.ndarray
+    mode: np.ndarray
+    cpm: np.ndarray
+    nodes: np.ndarray
+    added: np.ndarray
+    fraction: np.ndarray
+    zeta: np.ndarray
+    certified: np.ndarray
+    overdamped: np.ndarray
+
+    @classmethod
+    def concat(cls, parts: list["Rows"], offsets: list[int], sizes: list[int]) -> "Rows":
+        """Join ``parts`` whose configurations start at ``offsets`` of a batch."""
+        if not parts:
+            z = np.zeros(0)
+            zi = np.zeros(0, dtype=np.int64)
+            return cls(zi, zi, z, zi, np.zeros(0, dtype=bool), z, z, zi, zi)
+        cert = np.zeros(sum(sizes), dtype=np.int64)
+        over = np.zeros(sum(sizes), dtype=np.int64)
+        for p, o in zip(parts, offsets):
+            cert[o:o + p.certified.size] = p.certified
+            over[o:o + p.overdamped.size] = p.overdamped
+        return cls(
+            config=np.concatenate([p.config + o for p, o in zip(parts, offsets)]),
+            mode=np.concatenate([p.mode for p in parts]), cpm=np.concatenate([p.cpm for p in parts]),
+            nodes=np.concatenate([p.nodes for p in parts]), added=np.concatenate([p.added for p in parts]),
+            fraction=np.concatenate([p.fraction for p in parts]), zeta=np.concatenate([p.zeta for p in parts]),
+            certified=cert, overdamped=over)
+
+
+def count_nodes_many(y: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """:func:`analyzer.mechanics.modes.count_nodes` of many shapes: ``y`` [..., N+1],
+    ``scale`` [...] (each mode's amplitude over every DOF). −1 where every station is at
+    or below the threshold (the hull at rest)."""
+    mask = np.abs(y) > NODE_THRESHOLD * scale[..., None]
+    sign = np.where(mask, np.sign(y), 0.0)
+    idx = np.where(mask, np.arange(y.shape[-1]), 0)
+    np.maximum.accumulate(idx, axis=-1, out=idx)
+    filled = np.take_along_axis(sign, idx, axis=-1)  # each station's last nonzero sign so far
+    changes = np.count_nonzero((filled[..., 1:] != filled[..., :-1]) & (filled[..., :-1] != 0), axis=-1)
+    return np.where(mask.any(axis=-1), changes, -1)
+
+
+def solve_undamped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) -> Rows:
+    """Modes with ω ≤ ``omega_max`` (rad/s; ``None``: all) of C undamped configurations
+    (``sp`` [C, S]), certified (see the module docstring)."""
+    C, S = sp.mass.shape
+    n_m = basis.omega2.size
+    n = n_m + S
+    P = basis.phi_y[sp.station]  # [C, S, n_m]
+    H = np.zeros((C, n, n))
+    H[:, np.arange(n_m), np.arange(n_m)] = basis.omega2
+    if S:
+        KP = sp.K[:, :, None] * P
+        H[:, :n_m, :n_m] += np.einsum("csj,csk->cjk", KP, P)
+        coupling = -KP / np.sqrt(sp.mass)[:, :, None]  # [C, S, n_m]
+        H[:, n_m:, :n_m] = coupling
+        H[:, :n_m, n_m:] = coupling.transpose(0, 2, 1)
+        H[:, np.arange(n_m, n), np.arange(n_m, n)] = sp.K / sp.mass
+    w, V = np.linalg.eigh(H)
+    top = w[:, -1]
+    if np.any(np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]) or np.any(w[:, 2] <= RIGID_RTOL * top):
+        k = int(np.flatnonzero((np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]).any(axis=1)
+                               | (w[:, 2] <= RIGID_RTOL * top))[0])
+        raise _ConfigError(k, "the batch solve did not find exactly two rigid-body modes "
+                              "(a mechanism, or a badly conditioned model)")
+    w, V = w[:, 2:], V[:, :, 2:]
+    omega = np.sqrt(w)
+    keep = np.ones(omega.shape, dtype=bool) if omega_max is None else omega <= omega_max
+    listed = keep.sum(axis=1)
+    omega_c = omega_max if omega_max is not None else math.sqrt(2.0) * float(omega.max(initial=1.0))
+    certified = _certify(basis, sp, omega_c, listed)
+    ci, mi = np.nonzero(keep)
+    Vs = V[ci, :, mi]  # [R, n]
+    y = Vs[:, :n_m] @ basis.phi_y.T  # [R, N+1]
+    zeta_sc = Vs[:, n_m:]
+    z = zeta_sc / np.sqrt(sp.mass[ci])
+    amp = np.maximum(np.abs(y).max(axis=1), np.abs(z).max(axis=1, initial=0.0))
+    nodes = count_nodes_many(y, amp)
+    frac = np.sum(zeta_sc ** 2, axis=1) / np.sum(Vs ** 2, axis=1)
+    return Rows(config=ci.astype(np.int64), mode=(mi + 1).astype(np.int64), cpm=omega[ci, mi] * 60.0 / TWO_PI,
+                nodes=nodes.astype(np.int64), added=frac > ADDED_FRACTION, fraction=frac,
+                zeta=np.zeros(ci.size), certified=certified, overdamped=np.zeros(C, dtype=np.int64))
+
+
+class _ConfigError(Exception):
+    """A problem of configuration ``index`` of a batch (the caller names its values)."""
+
+    def __init__(self, index: int, message: str):
+        super().__init__(message)
+        self.index = index
+        self.message = message
+
+
+def _certify(basis: BeamBasis, sp: SprungArrays, omega: float, listed: np.ndarray) -> np.ndarray:
+    """Each configuration's count of elastic frequencies below ``omega`` [C], checked against
+    ``listed`` (a difference raises: the list would be incomplete)."""
+    C, S = sp.mass.shape
+    stations = np.unique(sp.station) if S else np.zeros(0, dtype=np.int64)
+    R_all, n_beam, certain_beam = basis.receptance(omega, stations)
+    if not certain_beam:
+        raise _ConfigError(-1, f"{omega * 60 / TWO_PI:.10g} cpm is within round-off of a natural "
+                               "frequency of the bare beam: the count there is ambiguous; move --max-cpm")
+    count = np.full(C, n_beam, dtype=np.int64)
+    uncertain = np.zeros(C, dtype=bool)
+    if S:
+        pos = np.searchsorted(stations, sp.station)  # [C, S]
+        R = R_all[pos[:, :, None], pos[:, None, :]]  # [C, S, S]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            Si = 1.0 / (sp.mass * omega * omega) - 1.0 / sp.K
+        X = -R
+        X[:, np.arange(S), np.arange(S)] += Si
+        lam = np.linalg.eigvalsh(X) if S > 1 else X[:, :, 0]
+        scale = np.abs(Si).max(axis=1) + np.abs(R).max(axis=(1, 2))
+        count += np.count_nonzero(lam < 0, axis=1)
+        uncertain = ~np.isfinite(lam).all(axis=1) | (np.abs(lam).min(axis=1) <= COUNT_RTOL * scale)
+    for k in np.flatnonzero(uncertain):  # count this one on its own assembled K − ω²M
+        sprung = [SprungMass(int(sp.station[k, i]), float(sp.mass[k, i]), float(sp.K[k, i])) for i in range(S)]
+        c, certain = inertia(assemble(basis.beam, sprung), omega)
+        if not certain:
+            raise _ConfigError(int(k), f"a natural frequency is within round-off of {omega * 60 / TWO_PI:.10g} "
+                                       "cpm: the count there is ambiguous; move --max-cpm")
+        count[k] = c
+    elastic = count - 2
+    bad = np.flatnonzero(elastic != listed)
+    if bad.size:
+        k = int(bad[0])
+        raise _ConfigError(k, f"the inertia count gives {elastic[k]} natural frequencies below "
+                              f"{omega * 60 / TWO_PI:.10g} cpm, the solver listed {listed[k]}: the list would be "
+                              "incomplete (please report this model)")
+    return elastic
+
+
+def solve_damped(beam: Beam, sprung: list[SprungMass], loss_factor: float,
+                 omega_max: float | None) -> Rows:
+    """The complex modes (ω_d ≤ ``omega_max``) of one damped configuration, as :class:`Rows`."""
+    system = assemble(beam, sprung)
+    cm = damped_system_modes(system, loss_factor)
+    E = cm.undamped_omega.size
+    found = cm.s.size + cm.overdamped.size // 2
+    if found != E:
+        raise _ConfigError(0, f"the complex eigenproblem accounts for {found} of its {E} modes")
+    frac = sprung_energy_fractions(system, cm.vectors)
+    ny = system.y.size
+    out = {k: [] for k in ("mode", "cpm", "nodes", "added", "fraction", "zeta")}
+    for j, s in enumerate(cm.s):
+        w = float(s.imag)
+        if omega_max is not None and w > omega_max:
+            break
+        v = real_mode_vector(np.concatenate([cm.vectors[system.y, j], cm.vectors[system.z, j]]))
+        m = make_mode(w, v[:ny], v[ny:], "lumped", sprung_energy_fraction=frac[j], s=complex(s))
+        out["mode"].append(j + 1)
+        out["cpm"].append(m.cpm)
+        out["nodes"].append(-1 if m.nodes is None else m.nodes)
+        out["added"].append(m.added)
+        out["fraction"].append(m.sprung_energy_fraction)
+        out["zeta"].append(m.damping_ratio)
+    r = len(out["mode"])
+    return Rows(config=np.zeros(r, dtype=np.int64), mode=np.array(out["mode"], dtype=np.int64),
+                cpm=np.array(out["cpm"], dtype=float), nodes=np.array(out["nodes"], dtype=np.int64),
+                added=np.array(out["added"], dtype=bool), fraction=np.array(out["fraction"], dtype=float),
+                zeta=np.array(out["zeta"], dtype=float), certified=np.array([r], dtype=np.int64),
+                overdamped=np.array([cm.overdamped.size // 2], dtype=np.int64))
