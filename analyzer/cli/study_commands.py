@@ -62,7 +62,10 @@ def _option_error(exc: AnalyzerError, args, vary: list[tuple[str, str]]) -> Anal
     if path is None and head in given:
         path = head
     if path is not None and path in given:
-        return CliError(f"--vary {path}={given[path]}: {msg[len(path) + 1:].strip() if msg.startswith(path + ':') else msg}")
+        if msg.startswith(f"{path}="):  # the spec's own message names PATH=SPEC already
+            return CliError(f"--vary {msg}")
+        rest = msg[len(path) + 1:].strip() if msg.startswith(path + ":") else msg
+        return CliError(f"--vary {path}={given[path]}: {rest}")
     key = head.split(" ")[0]
     if key in _OPTIONS:
         return CliError(f"{_OPTIONS[key]}: {msg[len(key) + 1:].strip()}")

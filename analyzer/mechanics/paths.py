@@ -117,7 +117,7 @@ def _unknown(t: str, model: Model, valid: list[str]) -> str:
     m = _SPRUNG_RE.match(t)
     n = len(model.sprung_masses)
     if m and m.group(2) in SPRUNG_FIELDS and int(m.group(1)) >= n:
-        have = f"sprung_mass[0..{n - 1}]" if n else "none"
+        have = "none" if not n else "sprung_mass[0]" if n == 1 else f"sprung_mass[0..{n - 1}]"
         return f"{t}: unknown path: the model has {n} sprung mass(es) ({have})"
     if t.startswith("beam.") and t[5:] in UNIFORM_FIELDS and not beam.is_uniform:
         return (f"{t}: unknown path: the beam is a station table, not uniform (EI, mu); scale its "
@@ -231,6 +231,8 @@ def _sprung(s: SprungMass, fields: dict[str, tuple[Path, float]], beam: Beam, i:
         damping = s.damping
         if "damping" in fields:
             c = fields["damping"][1]
+            if not (math.isfinite(c) and c >= 0):
+                raise ModelError(f"damping: must be a number >= 0 (0: no damper), got {c!r}")
             damping = None if c == 0 else c  # 0: no damper (a damper must be positive)
         if spring:
             f = spring[0]

@@ -218,12 +218,10 @@ def _certify(basis: BeamBasis, sp: SprungArrays, omega: float, listed: np.ndarra
     C, S = sp.mass.shape
     stations = np.unique(sp.station) if S else np.zeros(0, dtype=np.int64)
     R_all, n_beam, certain_beam = basis.receptance(omega, stations)
-    if not certain_beam:
-        raise _ConfigError(-1, f"{omega * 60 / TWO_PI:.10g} cpm is within round-off of a natural "
-                               "frequency of the bare beam: the count there is ambiguous; move --max-cpm")
     count = np.full(C, n_beam, dtype=np.int64)
-    uncertain = np.zeros(C, dtype=bool)
-    if S:
+    # ω at a bare-beam frequency: R is singular there, every configuration is counted on its own
+    uncertain = np.full(C, not certain_beam)
+    if S and certain_beam:
         pos = np.searchsorted(stations, sp.station)  # [C, S]
         R = R_all[pos[:, :, None], pos[:, None, :]]  # [C, S, S]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -233,7 +231,7 @@ def _certify(basis: BeamBasis, sp: SprungArrays, omega: float, listed: np.ndarra
         lam = np.linalg.eigvalsh(X) if S > 1 else X[:, :, 0]
         scale = np.abs(Si).max(axis=1) + np.abs(R).max(axis=(1, 2))
         count += np.count_nonzero(lam < 0, axis=1)
-        uncertain = ~np.isfinite(lam).all(axis=1) | (np.abs(lam).min(axis=1) <= COUNT_RTOL * scale)
+        uncertain |= ~np.isfinite(lam).all(axis=1) | (np.abs(lam).min(axis=1) <= COUNT_RTOL * scale)
     for k in np.flatnonzero(uncertain):  # count this one on its own assembled K − ω²M
         sprung = [SprungMass(int(sp.station[k, i]), float(sp.mass[k, i]), float(sp.K[k, i])) for i in range(S)]
         c, certain = inertia(assemble(basis.beam, sprung), omega)

@@ -22,6 +22,7 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
+from ...errors import ModelError
 from ..model import Model
 from ..paths import apply, describe, parse_paths
 from .design import Design, make_design, parse_spec
@@ -360,16 +361,25 @@ def prepare(model: Model, vary: Sequence[tuple[str, str | Sequence[float]]], *, 
     paths = parse_paths(texts, model)
     specs, spec_texts = [], []
     for (path, spec), p in zip(vary, paths):
-        if isinstance(spec, str):
-            s = parse_spec(spec, p.text)
-        else:
-            items = [float(x) for x in spec]
-            if not items:
-                raise StudyError(f"{p.text}: no values", p.text)
-            s = parse_spec(",".join(repr(x) for x in items), p.text)
+        try:
+            if isinstance(spec, str):
+                s = parse_spec(spec, p.text)
+            else:
+                items = [float(x) for x in spec]
+                if not items:
+                    raise StudyError(f"{p.text}: no values", p.text)
+                s = parse_spec(",".join(repr(x) for x in items), p.text)
+        except (ModelError, TypeError, ValueError) as exc:
+            raise StudyError(getattr(exc, "message", str(exc)), p.text) from None
         specs.append(s)
         spec_texts.append(s.text)
-    d = make_design(paths, specs, design, samples, seed)
+    try:
+        d = make_design(paths, specs, design, samples, seed)
+    except StudyError:
+        raise
+    except ModelError as exc:
+        head = exc.message.split("=", 1)[0].split(":", 1)[0]
+        raise StudyError(exc.message, head if head in texts else None) from None
     ctx = StudyContext(model, tuple(paths), method, max_cpm, is_damped_study(model, paths, d))
     _check_values(ctx, d)
     return Study(ctx, d, model_name=model_name or model.title, specs=spec_texts, workers=workers,
