@@ -158,7 +158,7 @@ def import_pyarrow():
 def read_metadata(path: str) -> dict:
     """The study metadata of a Parquet table written here."""
     _, pq = import_pyarrow()
-    meta = pq.read_schema(path).metadata or {}
+    meta = pq.read_metadata(path).metadata or {}
     raw = meta.get(METADATA_KEY.encode())
     if raw is None:
         raise OutputError(f"{path}: no {METADATA_KEY} metadata (not written by analyzer study)")
