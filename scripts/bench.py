@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Benchmarks of issue 5: sweeps and resonances of beam analogs, against baselines.
 
-Workloads (the issue's W1–W5), each timed as the user sees it (a whole ``analyzer``
-process) and in-process, with the baselines run side by side in the same run:
+Workloads (issue 5's W1–W5, issue 12's W7), each timed as the user sees it (a whole
+``analyzer`` process) and in-process, with the baselines run side by side in the same run:
 
 - ngspice (``ngspice -b``) on the same circuit exported by :mod:`analyzer.circuit.spice`
   (E/F/0 V transformers, 1 TΩ leak resistors), skipped with a note when absent;
@@ -18,6 +18,14 @@ Usage::
     python scripts/bench.py                 # full sizes, prints a table
     python scripts/bench.py --json out.json
     python scripts/bench.py --smoke         # tiny sizes (CI)
+
+W7 (parameter studies): ``analyzer study`` of the nonuniform GOPHER MARINER beam with its 10 %
+sprung mass (models/gopher_nonuniform_sprung10.toml) over a 100 × 100 grid of
+``sprung_mass[0].f0_cpm`` × ``sprung_mass[0].fraction``, every mode below 600 cpm, against one
+``analyzer modes --method lumped`` process per configuration (timed on 20, scaled); and a
+1,000,000-configuration study through a Dask ``LocalCluster`` (two worker processes) with the
+peak memory of the client and of each worker, beside a 100,000-configuration one (flat memory:
+the same peaks).
 
 Times are wall-clock seconds; ``per_point_ms`` is per frequency point; ``peak_mb`` is
 the peak resident memory of the process that did the work (Linux ``ru_maxrss``).
@@ -235,6 +243,34 @@ def child_main(task: str, deck_path: str, arg: str) -> None:
     print(json.dumps(res))
 
 
+def w7_cluster_main(configs: int, out: str) -> None:
+    """Entry of ``bench.py --child w7-cluster CONFIGS OUT``: a ``LocalCluster`` of two worker
+    processes, the study run through it as a whole ``analyzer study`` process (its own peak RSS),
+    and each worker's peak RSS; prints one JSON line."""
+    import resource
+
+    from distributed import Client, LocalCluster
+
+    side = int(round(math.sqrt(configs)))
+    model = ROOT / "models" / "gopher_nonuniform_sprung10.toml"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        cmd = (analyzer_command() or [sys.executable, "-m", "analyzer"]) + [
+            "study", str(model), "--vary", f"sprung_mass[0].f0_cpm=100:600:{side}",
+            "--vary", f"sprung_mass[0].fraction=0.01:1:{side}", "--max-cpm", "600",
+            "--scheduler", cluster.scheduler_address, "-o", out]
+        wall, peak, rc, err = run_once(cmd, timeout=TIMEOUT)
+        with Client(cluster.scheduler_address) as client:
+            workers = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    rows = None
+    if rc == 0:
+        import pyarrow.parquet as pq
+
+        rows = pq.read_metadata(out).num_rows
+        os.unlink(out)
+    print(json.dumps({"work_s": wall, "configs": side * side, "rc": rc, "err": err[-300:], "client_peak_mb": peak,
+                      "worker_peak_mb": sorted(workers.values()), "rows": rows, "workers": len(workers)}))
+
+
 def run_child(task: str, deck: str, arg: str = "0") -> tuple[dict | None, float, str]:
     """:func:`run_child_once` ``REPEAT`` times; the run with the median work time."""
     runs = []
@@ -272,8 +308,10 @@ def run_child_once(task: str, deck: str, arg: str = "0") -> tuple[dict | None, f
 # --------------------------------------------------------------------------------------
 def sizes(smoke: bool) -> dict:
     if smoke:
-        return dict(w2=(10, 20), w3=(30, 10), w4=30, w5=(20, 40, 80), naive_points=0)
-    return dict(w2=(150, 2000), w3=(2000, 1000), w4=2000, w5=(2000, 6000, 20000), naive_points=100)
+        return dict(w2=(10, 20), w3=(30, 10), w4=30, w5=(20, 40, 80), naive_points=0, w7=10, w7_baseline=2,
+                    w7_cluster=(100, 400))
+    return dict(w2=(150, 2000), w3=(2000, 1000), w4=2000, w5=(2000, 6000, 20000), naive_points=100, w7=100,
+                w7_baseline=20, w7_cluster=(100_000, 1_000_000))
 
 
 def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngspice: bool) -> tuple[list[Row], list[str]]:
@@ -384,8 +422,72 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
                               f"{BAND_HZ[0]:g}:{BAND_HZ[1]:g}"))
         rows.append(child_row(f"W5 N={n5}", "reciprocal eigen (in-process)", "recip-eigen", d5,
                               f"{BAND_HZ[0]:g}:{BAND_HZ[1]:g}"))
+    bench_w7(S, rows, notes, cli_row, tmp, cli)
     shutil.rmtree(tmp, ignore_errors=True)
     return rows, notes
+
+
+def bench_w7(S: dict, rows: list[Row], notes: list[str], cli_row, tmp: str, cli) -> None:
+    """W7: parameter studies (see the module docstring)."""
+    model = ROOT / "models" / "gopher_nonuniform_sprung10.toml"
+    side = S["w7"]
+    vary = ["--vary", f"sprung_mass[0].f0_cpm=100:600:{side}", "--vary", f"sprung_mass[0].fraction=0.01:1:{side}",
+            "--max-cpm", "600"]
+    for ext in ("csv", "parquet"):
+        r = cli_row("W7", ["study", str(model)] + vary + ["-o", os.path.join(tmp, f"w7.{ext}")],
+                    note=f"{side * side} configurations, -o .{ext}")
+        r.variant = f"analyzer study (process, .{ext})"
+        r.extra["configs"] = side * side
+        rows.append(r)
+    # the way it is done without `study`: one `analyzer modes --method lumped` process per configuration
+    n = S["w7_baseline"]
+    if cli is None:
+        rows.append(Row("W7", "analyzer modes per configuration", None, note="skipped: no CLI"))
+    else:
+        text = model.read_text()
+        total = 0.0
+        for k in range(n):
+            f0 = 100.0 + 500.0 * k / max(n - 1, 1)
+            frac = 0.01 + 0.99 * ((7 * k) % n) / max(n - 1, 1)
+            body = text.replace("fraction = 0.1", f"fraction = {frac!r}").replace("f0_cpm = 234", f"f0_cpm = {f0!r}")
+            path = os.path.join(tmp, f"w7_{k}.toml")
+            with open(path, "w") as fh:
+                fh.write(body)
+            wall, peak, rc, err = run_once(cli + ["modes", path, "--method", "lumped", "--max-cpm", "600"], cwd=tmp)
+            if rc != 0:
+                rows.append(Row("W7", "analyzer modes per configuration", None, note=f"failed: {err[-160:]}"))
+                break
+            total += wall
+        else:
+            scaled = total / n * side * side
+            rows.append(Row("W7", "analyzer modes per configuration (scaled)", scaled, note=(
+                f"{n} processes timed ({total / n:.3f} s each), scaled to {side * side}"),
+                extra={"per_process_s": total / n, "configs": side * side}))
+    try:
+        import distributed  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError:
+        notes.append("dask[distributed] / pyarrow not installed (pip install '.[study]'): the W7 cluster rows skipped")
+        return
+    for configs in S["w7_cluster"]:
+        out = os.path.join(tmp, f"w7_cluster_{configs}.parquet")
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "w7-cluster", str(configs), out]
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=_env(), timeout=TIMEOUT + 120)
+        if proc.returncode != 0:
+            rows.append(Row("W7 cluster", f"LocalCluster, {configs} configurations", None,
+                            note=f"failed: {proc.stderr.strip()[-160:]}"))
+            continue
+        doc = json.loads(proc.stdout.strip().splitlines()[-1])
+        if doc["rc"] != 0:
+            rows.append(Row("W7 cluster", f"LocalCluster, {configs} configurations", None,
+                            note=f"failed (exit {doc['rc']}): {doc['err'][-160:]}"))
+            continue
+        per_worker = doc["configs"] / doc["work_s"] / doc["workers"]
+        rows.append(Row("W7 cluster", f"LocalCluster x{doc['workers']}, {doc['configs']} configurations",
+                        doc["work_s"], peak_mb=doc["client_peak_mb"],
+                        note=f"{doc['rows']} rows; {per_worker:.0f} configurations/s per worker; worker peak MB "
+                             + ", ".join(f"{x:.0f}" for x in doc["worker_peak_mb"]),
+                        extra=doc))
 
 
 def ratios(rows: list[Row]) -> dict:
@@ -410,6 +512,9 @@ def ratios(rows: list[Row]) -> dict:
         "W3 reciprocal in-process / naive loop": ratio(t("W3", "reciprocal"), t("W3", "naive")),
         "W4 resonances in-process / naive W3": ratio(t("W4", "resonances"), t("W3", "naive")),
         "W4 reciprocal eigen in-process / naive W3": ratio(t("W4", "reciprocal eigen"), t("W3", "naive")),
+        "W7 analyzer study .csv, seconds (target < 2)": t("W7", "analyzer study (process, .csv"),
+        "W7 analyzer study / a modes process per configuration (target <= 1/1000)": ratio(
+            t("W7", "analyzer study (process, .csv"), t("W7", "analyzer modes per configuration")),
     }
     for series, label in ((w5, "analyzer"), (w5i, "resonances in-process")):
         ok = [r for r in series if r.seconds is not None]
@@ -488,7 +593,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--child", nargs=3, metavar=("TASK", "DECK", "ARG"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
-        child_main(*args.child)
+        if args.child[0] == "w7-cluster":
+            w7_cluster_main(int(args.child[1]), args.child[2])
+        else:
+            child_main(*args.child)
         return 0
     global TIMEOUT, REPEAT
     TIMEOUT = args.timeout

@@ -216,8 +216,7 @@ def test_progress_line():
 # ---- [damping] in a model file -------------------------------------------------------------------
 
 def test_model_file_damping_table():
-    base = SPRUNG10.read_text().replace('data = "gopher_mariner_nonuniform"',
-                                        'data = "gopher_mariner_nonuniform"')
+    base = SPRUNG10.read_text()
     m = loads_model(base + "\n[damping]\nloss_factor = 0.04\n", SPRUNG10)
     assert m.loss_factor == 0.04 and m.damped
     with pytest.raises(ModelError, match="damping.loss: unknown key"):
@@ -230,8 +229,7 @@ def test_model_file_damping_table():
 
 def test_modes_command_shows_zeta_for_a_loss_factor(tmp_path, capsys):
     p = tmp_path / "lossy.toml"
-    p.write_text(SPRUNG10.read_text().replace('data = "gopher_mariner_nonuniform"',
-                                              f'data = "gopher_mariner_nonuniform"') + "\n[damping]\nloss_factor = 0.1\n")
+    p.write_text(SPRUNG10.read_text() + "\n[damping]\nloss_factor = 0.1\n")
     assert main(["modes", str(p), "--method", "lumped", "--max-cpm", "300", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     zeta = np.sin(np.arctan(0.1) / 2)
