@@ -1,5 +1,5 @@
 """The short public API: ``from analyzer import Circuit, sweep, find_resonances, load_model,
-solve_modes`` (plus the errors), each documented with an example that runs."""
+solve_modes, study`` (plus the errors), each documented with an example that runs."""
 from __future__ import annotations
 
 import doctest
@@ -10,7 +10,7 @@ import pytest
 import analyzer
 
 ROOT = Path(__file__).resolve().parents[1]
-PUBLIC = ["Circuit", "sweep", "find_resonances", "load_model", "solve_modes"]
+PUBLIC = ["Circuit", "sweep", "find_resonances", "load_model", "solve_modes", "study"]
 ERRORS = ["AnalyzerError", "NetlistError", "ModelError", "TopologyError", "SingularCircuitError"]
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -236,3 +237,30 @@ def test_modes_command_shows_zeta_for_a_loss_factor(tmp_path, capsys):
     assert doc["damped"] and all(abs(m["damping_ratio"] - zeta) < 1e-9 for m in doc["modes"])
     assert main(["build", str(p), "-o", str(tmp_path / "x.cir")]) == 2
     assert "loss_factor" in capsys.readouterr().err and not (tmp_path / "x.cir").exists()
+
+
+def test_hysteretic_inductor_in_the_circuit_core():
+    """An LC tank whose inductor is L/(1 + iη): s = j·ω0·sqrt(1 + iη) (closed form); such a
+    circuit is not lossless (the general path solves it) and has no netlist form."""
+    import cmath
+
+    from analyzer.analysis.reciprocal import reciprocal_form
+    from analyzer.analysis.resonance import find_resonances
+    from analyzer.circuit.builder import Circuit
+    from analyzer.circuit.netlist import write
+    from analyzer.errors import NetlistError
+
+    L, C, eta = 1e-3, 1e-6, 0.05
+    c = Circuit("hysteretic tank")
+    c.current_source("I1", "0", "a", ac=1.0)
+    c.inductor("L1", "a", "0", L, loss_factor=eta)
+    c.capacitor("C1", "a", "0", C)
+    assert not c.is_lossless() and reciprocal_form(c) is None
+    s = 1j / math.sqrt(L * C) * cmath.sqrt(1 + 1j * eta)
+    (r,) = find_resonances(c, 100.0, 1e4).resonances
+    assert abs(r.s - s) <= 1e-9 * abs(s)
+    assert r.frequency_hz == pytest.approx(s.imag / (2 * math.pi), rel=1e-9)
+    with pytest.raises(NetlistError, match="hysteretic"):
+        write(c)
+    with pytest.raises(NetlistError, match="loss factor"):
+        Circuit("bad").inductor("L1", "a", "0", L, loss_factor=-1.0)

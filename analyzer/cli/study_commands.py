@@ -129,7 +129,9 @@ def _summary(args, meta: dict) -> None:
     cc = meta["cross_check"]
     lines = [f"study: {meta['configurations']} configurations, {meta['rows']} modes"
              + (f" at or below {meta['max_cpm']:g} cpm" if meta["max_cpm"] else "")
-             + f" ({meta['method']}), every list certified by an inertia count; cross-check by "
+             + f" ({meta['method']}), every list certified complete (an inertia count"
+             + ("; damped configurations: the root count of their eigenproblem" if meta.get("damped") else "")
+             + "); cross-check by "
              f"{cc['method']} of configurations {', '.join(map(str, cc['configurations']))}: worst relative "
              f"difference {cc['worst_relative_difference']:.2g}"]
     if meta["configurations_without_modes"]:

@@ -12,7 +12,8 @@ normalisation), :mod:`.lumped` (K − ω²M), :mod:`.exact` (continuous theory,
 Equation 3, Wittrick–Williams), :mod:`.compile` (the analog circuit),
 :mod:`.solve` (the three methods), :mod:`.modelfile` (TOML), :mod:`.damped` (complex
 modes of K, C, M), :mod:`.intersections` (Equation 3 with an inertia-count certificate),
-:mod:`.stations` (station-table CSVs).
+:mod:`.stations` (station-table CSVs), :mod:`.paths` (model values by path) and
+:mod:`.study` (parameter studies).
 """
 from .._lazy import lazy_names
 

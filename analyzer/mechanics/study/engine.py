@@ -71,9 +71,7 @@ class Study:
         self.seed = seed
         self.chunk_size = chunk_size or (CHUNK_LUMPED if ctx.method == "lumped" else CHUNK_ANALOG)
         self.metadata: dict | None = None
-        rng = np.random.default_rng(seed)
-        k = min(max(cross_check, 0), design.size)
-        self.sample = np.sort(rng.choice(design.size, size=k, replace=False)) if k else np.zeros(0, dtype=int)
+        self.sample = cross_check_sample(design.size, cross_check, seed)
 
     @property
     def columns(self) -> list[str]:
@@ -181,7 +179,7 @@ class Study:
             "analyzer_version": __version__, "model": self.model_name, "model_title": self.ctx.model.title,
             "paths": [p.text for p in self.ctx.paths], "specs": self.specs, "design": d.kind,
             "samples": d.size if d.kind == "lhs" else None, "seed": self.seed, "method": self.ctx.method,
-            "max_cpm": self.ctx.max_cpm, "configurations": d.size, "rows": rows,
+            "max_cpm": self.ctx.max_cpm, "damped": self.ctx.damped, "configurations": d.size, "rows": rows,
             "configurations_without_modes": empty, "overdamped_modes_left_out": overdamped,
             "certificate": "each configuration's mode count equals an inertia count of its lumped K - w^2 M "
                            "at max_cpm (undamped) or the root count of its quadratic eigenproblem (damped)",
@@ -191,6 +189,17 @@ class Study:
             "notes": notes,
             "columns": self.columns,
         }
+
+
+def cross_check_sample(size: int, k: int, seed: int | None) -> np.ndarray:
+    """``min(k, size)`` distinct configurations drawn with ``seed`` (O(k), whatever ``size``)."""
+    rng = np.random.default_rng(seed)
+    picked: list[int] = []
+    while len(picked) < min(k, size):
+        v = int(rng.integers(size))
+        if v not in picked:
+            picked.append(v)
+    return np.array(sorted(picked), dtype=np.int64)
 
 
 def _s(w_d: float, zeta: float) -> complex:
@@ -278,8 +287,12 @@ def _pool_task(start: int, values: np.ndarray) -> Chunk:
 
 def _pool(ctx: StudyContext, tasks, workers: int) -> Iterator[Chunk]:
     import concurrent.futures as cf
+    import multiprocessing
 
-    with cf.ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(ctx,)) as ex:
+    # not fork: this process has threads (the cross-check), and a forked child inherits their locks
+    mp = multiprocessing.get_context("forkserver")
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp, initializer=_init_worker,
+                                initargs=(ctx,)) as ex:
         def wait_first(fs):
             return cf.wait(fs, return_when=cf.FIRST_COMPLETED).done
 
