@@ -121,17 +121,17 @@ def _solve_all(model, n_modes: int, say: Progress) -> _Methods:
 
     out = _Methods()
     say("lumped modes (K - w^2 M)")
-    out.modes["lumped"] = lumped_modes(model.beam, model.sprung_masses)[:n_modes]
+    out.modes["lumped"] = lumped_modes(model.beam, model.sprung_masses, loss_factor=model.loss_factor)[:n_modes]
     say("analog modes (compiled circuit, resonance finder)")
-    rep = lumped_modes(represented_beam(model), model.sprung_masses)
+    rep = lumped_modes(represented_beam(model), model.sprung_masses, loss_factor=model.loss_factor)
     top = rep[min(n_modes, len(rep)) - 1].cpm
     out.modes["analog"] = solve_modes(model, "analog", max_cpm=1.02 * top)[:n_modes]
-    damped = any(s.damping is not None for s in model.sprung_masses)
+    damped = model.damped
     if has_exact(model) and not damped:
         say("exact modes (continuous Euler-Bernoulli beam, Wittrick-Williams)")
         out.modes["exact"] = exact_model_modes(model, n_modes=n_modes)
     elif damped:
-        out.notes["exact"] = "exact: not applicable (the continuous theory here is undamped; this model has dampers)"
+        out.notes["exact"] = "exact: not applicable (the continuous theory here is undamped; this model has dampers or a loss factor)"
     else:
         b = model.beam
         why = ("shear flexibility" if b.has_shear else "a station table (nonuniform)"
@@ -298,7 +298,7 @@ def _modes_table(k: int, methods: _Methods, published, n_modes: int, sections: i
     return _table(f"modes-{k}", "Natural frequencies by method", head, rows, " ".join(notes))
 
 
-def _intersections_table(k: int, curves, analog) -> str:
+def _intersections_table(k: int, curves, analog, loss_factor: float = 0.0) -> str:
     """Equation 3 at one station against the analog's modes of the beam with *that
     station's* sprung masses only (like for like: the intersections know nothing of
     sprung masses elsewhere). Both lists are complete in the band, so they pair in order."""
@@ -319,6 +319,8 @@ def _intersections_table(k: int, curves, analog) -> str:
               "of K − ω²M, every one found in a bracket that count proves.")
     if curves.damped_ignored:
         note += " Dampers ignored on both sides (Equation 3 is undamped)."
+    if loss_factor:
+        note += " The loss factor (damping.loss_factor) is ignored on both sides (Equation 3 is undamped)."
     return _table(f"intersections-{k}-{curves.station}",
                   f"Receptance intersections at station {curves.station} (Equation 3 on the analog) "
                   "against the analog's modes of the beam with this station's sprung masses",
@@ -433,7 +435,7 @@ def _model_section(k: int, path: Path, model, out: Path, n_modes: int, say: Prog
     parts.append("<h3>Analog circuit</h3>")
     parts.append(_component_table(k, model, compiled, published))
     parts.append("<h3>Natural frequencies</h3>")
-    damped = any(s.damping is not None for s in model.sprung_masses)
+    damped = model.damped
     parts.append(_modes_table(k, methods, published, n_modes, model.beam.sections,
                               sprung=bool(model.sprung_masses), damped=damped))
 
@@ -447,7 +449,7 @@ def _model_section(k: int, path: Path, model, out: Path, n_modes: int, say: Prog
         curves = response_curves(model, st)
         if curves.sprung:
             say(f"analog modes of the beam with the sprung mass(es) at station {st} only")
-            parts.append(_intersections_table(k, curves, _station_analog(model, st, curves)))
+            parts.append(_intersections_table(k, curves, _station_analog(model, st, curves), model.loss_factor))
         name = f"{slug}-response-station{st}.png"
         figures.append(_figure(name, _response_figure(model, curves, out / name)))
     parts.append("<h3>Figures</h3>")
