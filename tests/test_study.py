@@ -216,6 +216,39 @@ def test_batch_equals_lumped_modes_on_made_up_beams(shear, rotary):
         assert g["mode"].tolist() == list(range(1, len(ref) + 1))
 
 
+@pytest.mark.parametrize("case", ["uniform midship", "random beam"])
+def test_one_sprung_mass_closed_form_vectors_equal_lumped_modes(case, monkeypatch):
+    """One sprung mass: eigenvalues by eigvalsh, vectors (D − λI)⁻¹v; at midship of a uniform
+    beam the antisymmetric modes do not feel the mass (λ = d_j, 0/0): those configurations
+    are solved by eigh instead, and every mode still equals the per-model method's."""
+    if case == "uniform midship":
+        beam = Beam.uniform(525.0, 1.5e10, 3.49, 20)
+        vary = {"sprung_mass[0].f0_cpm": "log:30:3000:7", "sprung_mass[0].mass": "1,40,400"}
+        station = 10
+    else:
+        beam = random_beam(13, n=15)
+        vary = {"sprung_mass[0].station": "0,4,9,15", "sprung_mass[0].f0_cpm": "log:30:3000:5"}
+        station = 3
+    model = Model("one", beam, (SprungMass.from_spec(station, mass=40.0, f0_cpm=300.0),))
+    import analyzer.mechanics.study.batch as batch
+
+    calls = []
+    real = np.linalg.eigh
+    monkeypatch.setattr(batch.np.linalg, "eigh", lambda a, *k, **kw: calls.append(a.shape) or real(a, *k, **kw))
+    df = study(model, vary)
+    if case == "uniform midship":
+        assert calls  # the fallback ran
+    paths = parse_paths(list(vary), model)
+    for c, g in df.groupby("config"):
+        cfg = apply(model, paths, g.iloc[0][list(vary)].to_numpy(dtype=float))
+        ref = lumped_modes(cfg.beam, cfg.sprung_masses)
+        np.testing.assert_allclose(g.frequency_cpm, [m.cpm for m in ref], rtol=1e-9)
+        np.testing.assert_allclose(g.sprung_energy_fraction, [m.sprung_energy_fraction for m in ref],
+                                   rtol=1e-6, atol=1e-10)
+        assert g.nodes.tolist() == [m.nodes if m.nodes is not None else pd_na() for m in ref]
+        assert g.added.tolist() == [m.added for m in ref]
+
+
 def pd_na():
     import pandas as pd
 

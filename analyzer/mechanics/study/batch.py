@@ -177,21 +177,26 @@ def solve_undamped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) 
         H[:, n_m:, :n_m] = coupling
         H[:, :n_m, n_m:] = coupling.transpose(0, 2, 1)
         H[:, np.arange(n_m, n), np.arange(n_m, n)] = sp.K / sp.mass
-    w, V = np.linalg.eigh(H)
+    one = S == 1
+    if one:  # eigenvalues only; the vectors in closed form below (a third of eigh's time)
+        w = np.linalg.eigvalsh(H)
+        V = None
+    else:
+        w, V = np.linalg.eigh(H)
     top = w[:, -1]
     if np.any(np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]) or np.any(w[:, 2] <= RIGID_RTOL * top):
         k = int(np.flatnonzero((np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]).any(axis=1)
                                | (w[:, 2] <= RIGID_RTOL * top))[0])
         raise _ConfigError(k, "the batch solve did not find exactly two rigid-body modes "
                               "(a mechanism, or a badly conditioned model)")
-    w, V = w[:, 2:], V[:, :, 2:]
+    w = w[:, 2:]
     omega = np.sqrt(w)
     keep = np.ones(omega.shape, dtype=bool) if omega_max is None else omega <= omega_max
     listed = keep.sum(axis=1)
     omega_c = omega_max if omega_max is not None else math.sqrt(2.0) * float(omega.max(initial=1.0))
     certified = _certify(basis, sp, omega_c, listed)
     ci, mi = np.nonzero(keep)
-    Vs = V[ci, :, mi]  # [R, n]
+    Vs = _secular_vectors(basis, sp, H, w, top, ci, mi) if one else V[ci, :, mi + 2]  # [R, n]
     y = Vs[:, :n_m] @ basis.phi_y.T  # [R, N+1]
     zeta_sc = Vs[:, n_m:]
     z = zeta_sc / np.sqrt(sp.mass[ci])
@@ -201,6 +206,35 @@ def solve_undamped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) 
     return Rows(config=ci.astype(np.int64), mode=(mi + 1).astype(np.int64), cpm=omega[ci, mi] * 60.0 / TWO_PI,
                 nodes=nodes.astype(np.int64), added=frac > ADDED_FRACTION, fraction=frac,
                 zeta=np.zeros(ci.size), certified=certified, overdamped=np.zeros(C, dtype=np.int64))
+
+
+#: a closed-form vector is used only when every |d_j − λ| exceeds this × ‖H‖ (then each of its
+#: components carries a relative error below ~ε/VECTOR_GAP ≈ 2e-9)
+VECTOR_GAP = 1e-7
+
+
+def _secular_vectors(basis: BeamBasis, sp: SprungArrays, H: np.ndarray, w: np.ndarray, top: np.ndarray,
+                     ci: np.ndarray, mi: np.ndarray) -> np.ndarray:
+    """Unit eigenvectors [R, n] of one-sprung-mass configurations for the eigenvalues
+    ``w[ci, mi]``: H = D + K·v·vᵀ (D = diag(Ω², 0)), so (D − λI)·x = −K·v·(vᵀx) and x ∝ (D − λI)⁻¹·v.
+    Where λ comes within :data:`VECTOR_GAP`·‖H‖ of a d_j (a beam mode the sprung mass barely
+    touches, e.g. at its node, where the formula is 0/0) that configuration is solved by
+    ``eigh`` instead."""
+    n_m = basis.omega2.size
+    lam = w[ci, mi]
+    d = np.concatenate([basis.omega2, [0.0]])
+    v = np.concatenate([-basis.phi_y[sp.station[:, 0]], 1.0 / np.sqrt(sp.mass)], axis=1)  # [C, n]
+    gap = d[None, :] - lam[:, None]
+    near = np.any(np.abs(gap) <= VECTOR_GAP * top[ci][:, None], axis=1)
+    gap[near] = 1.0
+    x = v[ci] / gap
+    x /= np.linalg.norm(x, axis=1)[:, None]
+    if near.any():
+        redo = np.unique(ci[near])
+        _, V = np.linalg.eigh(H[redo])
+        pos = np.searchsorted(redo, ci[near])
+        x[near] = V[pos, :, mi[near] + 2]
+    return x
 
 
 class _ConfigError(Exception):
