@@ -57,7 +57,7 @@ def test_specs_give_the_values_they_name():
 @pytest.mark.parametrize("spec, words", [
     ("", "empty spec"), ("1:2:0", "at least 1"), ("1:2:x", "not an integer"), ("log:0:5:3", "> 0"),
     ("1:2:3:4", "start:stop:count"), ("a,b", "not a number"), ("1,,2", "empty item"), ("nan:1:3", "finite"),
-    ("1:2:1", "ambiguous"),
+    ("1:2:1", "ambiguous"), ("1:2:1000000000000", "more than"),
 ])
 def test_bad_specs_are_refused(spec, words):
     with pytest.raises(ModelError, match=words):
@@ -89,6 +89,8 @@ def test_lhs_is_a_latin_hypercube_and_reproducible():
         make_design(paths, specs, "lhs")
     with pytest.raises(ModelError, match="only for the lhs"):
         make_design(paths, [parse_spec("1,2")] * 3, "grid", samples=4)
+    with pytest.raises(ModelError, match="more than"):  # refused before any value is generated
+        make_design(paths, [parse_spec("1:2:100000")] * 3)
 
 
 # ---- model values by path ---------------------------------------------------------------------

@@ -13,7 +13,7 @@ from .common import CliError, check_output_suffix, positive_int
 #: the library's key at the start of a message → the option that gave it
 _OPTIONS = {"design": "--design", "samples": "--samples", "max_cpm": "--max-cpm", "method": "--method",
             "workers": "--workers", "scheduler": "--scheduler", "cross_check": "--cross-check",
-            "vary": "--vary"}
+            "vary": "--vary", "seed": "--seed"}
 
 
 def _vary(text: str) -> tuple[str, str]:
@@ -37,7 +37,8 @@ class Progress:
 
     def __call__(self, done: int, total: int) -> None:
         now = time.perf_counter() - self.t0
-        if now < self.delay or (now - self.last < 0.5 and done < total):
+        # a terminal's line is rewritten twice a second; a log gets a line every 5 s
+        if now < self.delay or (now - self.last < (0.5 if self.tty else 5.0) and done < total):
             return
         self.last = now
         rate = done / now if now > 0 else 0.0
@@ -183,6 +184,18 @@ class _PlotData:
         return png_bytes(fig)
 
 
+def _seed(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0: {text!r}")
+    return value
+
+
 def add_parsers(sub) -> None:
     """Register ``study`` on ``sub`` (an argparse subparsers action)."""
     s = sub.add_parser("study", help="parameter study: the modes of many configurations of a model "
@@ -196,7 +209,7 @@ def add_parsers(sub) -> None:
     s.add_argument("--design", choices=("grid", "lhs"), default="grid",
                    help="grid: every combination (default); lhs: a Latin hypercube of --samples points")
     s.add_argument("--samples", type=positive_int, default=None, metavar="N", help="points of the lhs design")
-    s.add_argument("--seed", type=int, default=0, help="seed of the lhs design and of the cross-check sample")
+    s.add_argument("--seed", type=_seed, default=0, help="seed of the lhs design and of the cross-check sample")
     s.add_argument("--max-cpm", type=float, default=None, help="highest frequency listed, cpm (default: all)")
     s.add_argument("--method", choices=("lumped", "analog"), default="lumped",
                    help="lumped (batched, default) or analog (the circuit, one configuration at a time)")

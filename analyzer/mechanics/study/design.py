@@ -22,8 +22,10 @@ from ...errors import ModelError
 from ..paths import Path
 
 DESIGNS = ("grid", "lhs")
-#: the most configurations one study may have (a typo such as 1:2:1e9 must be an error)
+#: the most configurations one study may have (a typo such as 1:2:1e9 must be an error); a
+#: grid is generated chunk by chunk, an lhs design's samples are held (8 bytes per value)
 MAX_CONFIGURATIONS = 100_000_000
+MAX_SAMPLES = 10_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +112,8 @@ def parse_spec(text: str, path: str = "") -> Spec:
             raise ModelError(f"{what}: the count {c!r} is not an integer") from None
         if count < 1:
             raise ModelError(f"{what}: the count must be at least 1, got {count}")
+        if count > MAX_CONFIGURATIONS:
+            raise ModelError(f"{what}: the count {count} is more than {MAX_CONFIGURATIONS}")
     if kind == "log" and not (start > 0 and stop > 0):
         raise ModelError(f"{what}: a log range needs start and stop > 0")
     if count == 1 and start != stop:
@@ -156,16 +160,17 @@ def make_design(paths: Sequence[Path], specs: Sequence[Spec], kind: str = "grid"
     if kind == "grid":
         if samples is not None:
             raise ModelError("samples: only for the lhs design (a grid has the product of the counts)")
-        axes = tuple(s.grid_values(p) for p, s in zip(paths, specs))
-        size = math.prod(a.size for a in axes)
+        size = math.prod(len(s.items) if s.kind == "list" else (s.count or 1) for s in specs)
         if size > MAX_CONFIGURATIONS:
             raise ModelError(f"vary: the grid has {size} configurations, more than {MAX_CONFIGURATIONS}")
+        axes = tuple(s.grid_values(p) for p, s in zip(paths, specs))
         return Design(tuple(paths), tuple(specs), "grid", size, axes=axes, seed=seed)
     if samples is None or isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) \
             or samples < 1:
         raise ModelError(f"samples: the lhs design needs a number of samples >= 1, got {samples!r}")
-    if samples > MAX_CONFIGURATIONS:
-        raise ModelError(f"samples: {samples} is more than {MAX_CONFIGURATIONS}")
+    if samples > MAX_SAMPLES:
+        raise ModelError(f"samples: {samples} is more than {MAX_SAMPLES} (the lhs design holds its samples; "
+                         "split the study, or use a grid)")
     from scipy.stats import qmc
 
     try:

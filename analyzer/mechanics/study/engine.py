@@ -368,6 +368,8 @@ def prepare(model: Model, vary: Sequence[tuple[str, str | Sequence[float]]], *, 
         raise StudyError("workers: give workers (a local process pool) or scheduler (a Dask cluster), not both")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise StudyError(f"workers: must be a positive integer, got {workers!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise StudyError(f"seed: must be a non-negative integer, got {seed!r}")
     if isinstance(cross_check, bool) or not isinstance(cross_check, int) or cross_check < 3:
         raise StudyError(f"cross_check: every study cross-checks at least 3 configurations, got {cross_check!r}")
     texts = [str(p) for p, _ in vary]
