@@ -30,7 +30,7 @@ class Progress:
     def __init__(self, stream=None, delay: float = 1.0):
         self.stream = stream or sys.stderr
         self.t0 = time.perf_counter()
-        self.last = 0.0
+        self.last = -math.inf  # the first line as soon as the delay is over
         self.delay = delay
         self.shown = False
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
