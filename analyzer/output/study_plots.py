@@ -33,7 +33,7 @@ def _panels(y: np.ndarray, design: str) -> list[tuple[str, np.ndarray]]:
         out = []
         for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
             m = (y >= a) & ((y <= b) if i == edges.size - 2 else (y < b))
-            out.append((f"{a:.4g} .. {b:.4g}", m))
+            out.append((f"{a:.3g} .. {b:.3g}", m))
         return out
     values = np.unique(y)
     if values.size > MAX_PANELS:
@@ -49,7 +49,7 @@ def veering_figure(data: dict, paths: list[str], refs: dict, *, title: str = "",
     x_all, y_all = refs["x"], refs["y"]
     panels = _panels(y_all, design)
     n_unique_y = np.unique(y_all[~np.isnan(y_all)]).size
-    ncols = 1 if len(panels) == 1 else 3
+    ncols = min(3, len(panels))
     if len(panels) == 1:
         fig, axes = new_figure(1, 1, height_in=5.0)
     else:
