@@ -300,8 +300,13 @@ def _pool(ctx: StudyContext, tasks, workers: int) -> Iterator[Chunk]:
             for f in fs:
                 f.cancel()
 
-        yield from _ordered(lambda s, v: ex.submit(_pool_task, s, v), wait_first, lambda f: f.result(),
-                            cancel, tasks, WINDOW_PER_WORKER * workers)
+        try:
+            yield from _ordered(lambda s, v: ex.submit(_pool_task, s, v), wait_first, lambda f: f.result(),
+                                cancel, tasks, WINDOW_PER_WORKER * workers)
+        except cf.process.BrokenProcessPool:
+            raise StudyError("workers: a worker process of the pool died. In a script, call "
+                             "analyzer.study(..., workers=N) under `if __name__ == \"__main__\":` (the workers "
+                             "start by importing the main module), or run without workers") from None
 
 
 def dask_client(address: str):
@@ -466,6 +471,8 @@ def study(model, vary, *, design: str = "grid", samples: int | None = None, seed
     ``df.attrs["study"]``: the metadata (model, paths, design, method, version, the
     cross-check's worst difference). ``workers`` (a local process pool) or ``scheduler``
     (``"tcp://host:port"`` of a Dask scheduler) run the chunks elsewhere; the table is the same.
+    As with any multiprocessing, a script that passes ``workers`` must call this under
+    ``if __name__ == "__main__":`` (the workers start by importing the main module).
 
     Example
     -------
