@@ -128,25 +128,6 @@ class Rows:
     certified: np.ndarray
     overdamped: np.ndarray
 
-    @classmethod
-    def concat(cls, parts: list["Rows"], offsets: list[int], sizes: list[int]) -> "Rows":
-        """Join ``parts`` whose configurations start at ``offsets`` of a batch."""
-        if not parts:
-            z = np.zeros(0)
-            zi = np.zeros(0, dtype=np.int64)
-            return cls(zi, zi, z, zi, np.zeros(0, dtype=bool), z, z, zi, zi)
-        cert = np.zeros(sum(sizes), dtype=np.int64)
-        over = np.zeros(sum(sizes), dtype=np.int64)
-        for p, o in zip(parts, offsets):
-            cert[o:o + p.certified.size] = p.certified
-            over[o:o + p.overdamped.size] = p.overdamped
-        return cls(
-            config=np.concatenate([p.config + o for p, o in zip(parts, offsets)]),
-            mode=np.concatenate([p.mode for p in parts]), cpm=np.concatenate([p.cpm for p in parts]),
-            nodes=np.concatenate([p.nodes for p in parts]), added=np.concatenate([p.added for p in parts]),
-            fraction=np.concatenate([p.fraction for p in parts]), zeta=np.concatenate([p.zeta for p in parts]),
-            certified=cert, overdamped=over)
-
 
 def count_nodes_many(y: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """:func:`analyzer.mechanics.modes.count_nodes` of many shapes: ``y`` [..., N+1],
@@ -220,7 +201,6 @@ def _secular_vectors(basis: BeamBasis, sp: SprungArrays, H: np.ndarray, w: np.nd
     Where λ comes within :data:`VECTOR_GAP`·‖H‖ of a d_j (a beam mode the sprung mass barely
     touches, e.g. at its node, where the formula is 0/0) that configuration is solved by
     ``eigh`` instead."""
-    n_m = basis.omega2.size
     lam = w[ci, mi]
     d = np.concatenate([basis.omega2, [0.0]])
     v = np.concatenate([-basis.phi_y[sp.station[:, 0]], 1.0 / np.sqrt(sp.mass)], axis=1)  # [C, n]

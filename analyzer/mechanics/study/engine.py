@@ -16,7 +16,6 @@ as soon as they are next, so memory stays flat whatever the number of configurat
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterator, Sequence
 

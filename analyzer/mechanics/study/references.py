@@ -22,7 +22,6 @@ def config_references(ctx: StudyContext, values: np.ndarray, cache: dict) -> dic
     beam_cols = [j for j, p in enumerate(ctx.paths) if p.on_beam]
     keys = [tuple(values[k, beam_cols].tolist()) for k in range(C)] if beam_cols else [()] * C
     f0 = np.full((C, len(ctx.model.sprung_masses)), np.nan)
-    bare: list[np.ndarray] = []
     for key in sorted(set(keys)):
         idx = np.array([k for k in range(C) if keys[k] == key])
         beam = apply_beam(ctx.model.beam, ctx.paths, values[idx[0]]) if beam_cols else ctx.model.beam
