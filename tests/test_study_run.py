@@ -264,3 +264,21 @@ def test_hysteretic_inductor_in_the_circuit_core():
         write(c)
     with pytest.raises(NetlistError, match="loss factor"):
         Circuit("bad").inductor("L1", "a", "0", L, loss_factor=-1.0)
+
+
+def test_hull_at_rest_is_an_empty_csv_field(tmp_path):
+    """Two equal sprung masses at one station, one f0: their antiphase mode at exactly f0 moves
+    no station, so it has no node count (an empty field), in the CSV as in the DataFrame."""
+    model = tmp_path / "pair.toml"
+    model.write_text('[beam]\nsections = 10\nlength = 300.0\nEI = 1e10\nmu = 3.0\n'
+                     '[[sprung_mass]]\nstation = 4\nmass = 20.0\nf0_cpm = 300\n'
+                     '[[sprung_mass]]\nstation = 4\nmass = 20.0\nf0_cpm = 300\n')
+    out = tmp_path / "pair.csv"
+    assert main(["study", str(model), "--vary", "sprung_mass[1].mass=5,20", "--max-cpm", "400", "-o", str(out)]) == 0
+    rows = [line.split(",") for line in out.read_text().splitlines()]
+    head, body = rows[0], rows[1:]
+    empty = [r for r in body if r[head.index("nodes")] == ""]
+    assert len(empty) == 2  # one per configuration (the tuning is kept when the mass changes)
+    for r in empty:
+        assert float(r[head.index("frequency_cpm")]) == pytest.approx(300.0, rel=1e-9)
+        assert r[head.index("added")] == "true"

@@ -124,7 +124,10 @@ def _unknown(t: str, model: Model, valid: list[str]) -> str:
                 f"columns instead ({', '.join(p for p in valid if p.endswith('*'))})")
     if t.startswith("beam.") and t[5:] in COLUMN_FIELDS:
         return f"{t}: unknown path (did you mean '{t}*'? a station-table column is scaled by a factor)"
-    return f"{t}: unknown path{did_you_mean(t, valid)}; the paths of this model are {', '.join(valid)}"
+    starts = [v for v in valid if v.startswith(t)]
+    hint = (f" (did you mean {' or '.join(repr(v) for v in starts)}?)" if 1 < len(starts) <= 4
+            else did_you_mean(t, valid))
+    return f"{t}: unknown path{hint}; the paths of this model are {', '.join(valid)}"
 
 
 def parse_paths(texts: Sequence[str], model: Model) -> list[Path]:
