@@ -407,3 +407,31 @@ def test_max_cpm_on_a_natural_frequency_is_an_error():
     with pytest.raises(StudyError, match="within round-off"):
         study(model, {"beam.masses*": [1.0]}, max_cpm=top)
     assert len(study(model, {"beam.masses*": [1.0]}, max_cpm=top * (1 + 1e-6))) == 3
+
+
+def test_given_alpha_is_cross_checked_like_with_like():
+    """With the report's rounded α the analog represents a beam 1.32 % more flexible in bending
+    (docs/theory.md §7.5 item 5): a lumped study (the beam as given) is checked by the analog
+    built with the derived α, an analog study by the lumped model of the represented beam."""
+    import warnings
+
+    from analyzer.mechanics.modelfile import loads_model
+    from analyzer.mechanics.solve import represented_beam
+
+    text = (MODELS / "gopher_uniform_sprung.toml").read_text().replace("tau = 26.25", "tau = 26.25\nalpha = 3.4e7")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = loads_model(text, "alpha.toml")
+    vary = {"sprung_mass[0].f0_cpm": "200,370,450"}
+    lumped = study(model, vary, max_cpm=600)
+    analog = study(model, vary, max_cpm=600, method="analog")
+    for df in (lumped, analog):
+        assert df.attrs["study"]["cross_check"]["worst_relative_difference"] < 1e-9
+        assert "represents another beam" in df.attrs["study"]["notes"][-1]
+    paths = parse_paths(list(vary), model)
+    cfg = apply(model, paths, [200.0])
+    nominal = lumped_modes(cfg.beam, cfg.sprung_masses, 600)
+    represented = lumped_modes(represented_beam(cfg), cfg.sprung_masses, 600)
+    np.testing.assert_allclose(lumped[lumped.config == 0].frequency_cpm, [m.cpm for m in nominal], rtol=1e-9)
+    np.testing.assert_allclose(analog[analog.config == 0].frequency_cpm, [m.cpm for m in represented], rtol=1e-9)
+    assert analog.frequency_cpm.iloc[0] > lumped.frequency_cpm.iloc[0] * 1.005  # bending modes ~0.66 % higher

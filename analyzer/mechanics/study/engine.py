@@ -126,20 +126,32 @@ class Study:
         return "analog" if self.ctx.method == "lumped" else "lumped"
 
     def _other_method(self, idx: np.ndarray, values: np.ndarray) -> dict[int, list]:
+        """The sample by the other method, per configuration, as (cpm, ζ, nodes, added) lists.
+
+        Like for like when the model's α, β differ from the derived ones (the analog then
+        represents another beam, docs/theory.md §7.5 item 5): a lumped study is checked by the
+        analog built with the derived α, β; an analog study by the lumped model of the beam the
+        analog represents.
+        """
         ctx = self.ctx
+        theirs: dict[int, list] = {}
         if self.other == "lumped":
-            with np.errstate(all="ignore"):
-                r = lumped_rows(ctx, 0, values)
-            theirs: dict[int, list] = {int(k): [] for k in idx}
-            for c, f, z, nd, ad in zip(r.config, r.cpm, r.zeta, r.nodes, r.added):
-                theirs[int(idx[c])].append((float(f), float(z), int(nd), bool(ad)))
+            from ..lumped import lumped_modes
+            from ..solve import represented_beam
+
+            for k, row in zip(idx, values):
+                cfg = apply(ctx.model, ctx.paths, row)
+                with np.errstate(all="ignore"):
+                    modes = lumped_modes(represented_beam(cfg), cfg.sprung_masses, ctx.max_cpm,
+                                         loss_factor=cfg.loss_factor)
+                theirs[int(k)] = [(m.cpm, m.damping_ratio or 0.0, -1 if m.nodes is None else m.nodes, m.added)
+                                  for m in modes]
             return theirs
         from .solve import analog_rows
 
-        theirs = {}
         for k, row in zip(idx, values):
             # no warnings.catch_warnings in a thread (it is process-wide): they show as they come
-            r, _ = analog_rows(ctx, int(k), row[None, :], record=False)
+            r, _ = analog_rows(ctx, int(k), row[None, :], record=False, nominal=True)
             theirs[int(k)] = [(float(f), float(z), int(nd), bool(ad))
                               for f, z, nd, ad in zip(r.cpm, r.zeta, r.nodes, r.added)]
         return theirs
@@ -185,7 +197,10 @@ class Study:
             "cross_check": {"method": check.method, "configurations": check.configurations,
                             "modes": check.modes, "worst_relative_difference": check.worst,
                             "tolerance": CROSS_CHECK_TOLERANCE, "differences": check.notes},
-            "notes": notes,
+            "notes": notes + ([] if self.ctx.model.scaling.is_consistent else [
+                "the model's alpha/beta differ from tau^2/(lambda nu^2), 1/(lambda nu^2): the analog represents "
+                "another beam (docs/theory.md 7.5 item 5); the cross-check compared like with like (the "
+                "analog with the derived alpha, beta against lumped; or lumped of the represented beam)"]),
             "columns": self.columns,
         }
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import uuid
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -156,12 +156,15 @@ def lumped_rows(ctx: StudyContext, start: int, values: np.ndarray) -> Rows:
                 overdamped=overdamped)
 
 
-def analog_rows(ctx: StudyContext, start: int, values: np.ndarray, record: bool = True
-                ) -> tuple[Rows, set[str]]:
+def analog_rows(ctx: StudyContext, start: int, values: np.ndarray, record: bool = True,
+                nominal: bool = False) -> tuple[Rows, set[str]]:
     """The analog method, one configuration at a time, each list certified against the
-    inertia count (undamped) or the complex modes (damped) of the lumped model."""
+    inertia count (undamped) or the complex modes (damped) of the lumped model of the beam the
+    circuit represents. ``nominal``: build the circuits with the derived α, β (the beam as
+    given, whatever α, β the model gives)."""
     from ..lumped import assemble, count_below, lumped_modes
-    from ..solve import analog_modes
+    from ..model import Scaling
+    from ..solve import analog_modes, represented_beam
 
     n = values.shape[0]
     cols = {k: [] for k in ("config", "mode", "cpm", "nodes", "added", "fraction", "zeta")}
@@ -171,6 +174,10 @@ def analog_rows(ctx: StudyContext, start: int, values: np.ndarray, record: bool 
     for k in range(n):
         try:
             model = apply(ctx.model, ctx.paths, values[k])
+            if nominal and not model.scaling.is_consistent:
+                sc = model.scaling
+                model = replace(model, scaling=Scaling(sc.lam, sc.nu, sc.tau))
+            beam = represented_beam(model)
             if record:  # a worker's warnings travel back with its chunk, once each
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
@@ -179,13 +186,13 @@ def analog_rows(ctx: StudyContext, start: int, values: np.ndarray, record: bool 
             else:
                 modes = analog_modes(model, max_cpm=ctx.max_cpm)
             if model.damped:
-                ref = lumped_modes(model.beam, model.sprung_masses, ctx.max_cpm, loss_factor=model.loss_factor)
+                ref = lumped_modes(beam, model.sprung_masses, ctx.max_cpm, loss_factor=model.loss_factor)
                 expected, how = len(ref), "the lumped model's complex modes"
                 from ..lumped import overdamped_count
 
-                overdamped[k] = overdamped_count(model.beam, model.sprung_masses, model.loss_factor)
+                overdamped[k] = overdamped_count(beam, model.sprung_masses, model.loss_factor)
             else:
-                system = assemble(model.beam, model.sprung_masses)
+                system = assemble(beam, model.sprung_masses)
                 total = system.n_dof - int(np.count_nonzero(~np.any(system.M != 0, axis=1))) - 2
                 expected = total if ctx.max_cpm is None else count_below(system, cpm_to_omega(ctx.max_cpm)) - 2
                 how = "the inertia count of the lumped K - w^2 M"
