@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from ..lumped import lumped_modes
+from ..solve import represented_beam
 from ..paths import apply_beam, sprung_arrays
 from .solve import StudyContext
 
@@ -30,6 +32,8 @@ def config_references(ctx: StudyContext, values: np.ndarray, cache: dict) -> dic
             f0[idx] = np.sqrt(sp.K / sp.mass) * 60.0 / (2.0 * math.pi)
         if key not in cache:
             top = None if ctx.max_cpm is None else BARE_MARGIN * ctx.max_cpm
+            if ctx.method == "analog":  # the beam the circuit represents (given alpha, beta)
+                beam = represented_beam(replace(ctx.model, beam=beam))
             cache[key] = np.array([m.cpm for m in lumped_modes(beam, (), max_cpm=top)])
     # every beam of one study has the same DOFs: at most 2N + 1 − 2 elastic modes
     width = 2 * ctx.model.beam.sections + 1
