@@ -335,6 +335,23 @@ def test_loss_factor_gives_the_closed_form_complex_modes():
     np.testing.assert_allclose([m.damping_ratio for m in an], zeta, rtol=1e-8)
 
 
+def test_loss_factor_batch_equals_the_complex_modes_one_by_one():
+    """Loss-factor configurations go through the undamped batch (s = jω·sqrt(1 + iη)); the
+    complex-mode solver of each assembled model (damped.complex_modes) agrees, cut included."""
+    model = two_sprung(random_beam(14))
+    vary = {"damping.loss_factor": "0,0.01,0.3", "sprung_mass[1].f0_cpm": "150,700"}
+    df = study(model, vary, max_cpm=900)
+    paths = parse_paths(list(vary), model)
+    for c, g in df.groupby("config"):
+        cfg = apply(model, paths, g.iloc[0][list(vary)].to_numpy(dtype=float))
+        ref = solve_modes(cfg, "lumped", max_cpm=900)
+        assert len(ref) == len(g) == g.certified_modes.iloc[0]
+        np.testing.assert_allclose(g.frequency_cpm, [m.cpm for m in ref], rtol=1e-9)
+        np.testing.assert_allclose(g.zeta, [m.damping_ratio or 0.0 for m in ref], rtol=1e-9, atol=1e-15)
+        assert g.nodes.tolist() == [m.nodes if m.nodes is not None else pd_na() for m in ref]
+        assert g.added.tolist() == [m.added for m in ref]
+
+
 def test_damper_study_equals_the_damped_lumped_method():
     model = two_sprung(random_beam(8))
     df = study(model, {"sprung_mass[0].damping": "0:400:3"}, max_cpm=900)

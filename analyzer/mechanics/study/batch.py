@@ -30,9 +30,10 @@ a sign is within round-off (a natural frequency or an f0 at the count's ω) the 
 is counted again on its own assembled K − ω²M (:func:`~analyzer.mechanics.lumped.inertia`),
 and a count that is still uncertain is an error: the listed modes' edge is ambiguous there.
 
-Configurations with dampers or a loss factor are solved one by one (the complex modes of
+Configurations with dampers are solved one by one (the complex modes of
 :func:`~analyzer.mechanics.lumped.damped_system_modes`), complete when the quadratic
 eigenproblem's 2E roots are all accounted for (oscillating pairs and over-damped real roots).
+A loss factor alone keeps the undamped modes (s = jω·sqrt(1 + iη)): the caller uses this batch.
 """
 from __future__ import annotations
 

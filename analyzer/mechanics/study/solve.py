@@ -123,15 +123,24 @@ def lumped_rows(ctx: StudyContext, start: int, values: np.ndarray) -> Rows:
         except ConfigurationError as exc:
             raise _named(ctx, start, values, int(idx[exc.index]), exc.message) from None
         basis = _basis(ctx, tuple(key.tolist()), beam)
-        damped = sp.damped
-        plain = np.flatnonzero(~damped)
-        if plain.size:
+        damped = np.any(sp.damping > 0, axis=1)  # viscous dampers: solved one by one
+        loss = np.where(damped, 0.0, sp.loss_factor)
+        # without dampers a loss factor η keeps every undamped mode and its shape, with
+        # s = jω·sqrt(1 + iη) (docs/theory.md §7.7): the undamped batch, cut at
+        # ω_max / Re sqrt(1 + iη), then ω_d = ω·Re sqrt(1 + iη) and ζ = Im r/|r|
+        for eta in np.unique(loss[~damped]):
+            plain = np.flatnonzero(~damped & (loss == eta))
+            r_eta = complex(np.sqrt(1.0 + 1j * eta))
+            cut = None if om is None else om / r_eta.real
             try:
-                r = solve_undamped(basis, sp.take(plain), om)
+                r = solve_undamped(basis, sp.take(plain), cut)
             except _ConfigError as exc:
                 if exc.index < 0:  # a property of the beam, not of a configuration
                     raise StudyError(f"max_cpm: {exc.message}") from None
                 raise _named(ctx, start, values, int(idx[plain[exc.index]]), exc.message) from None
+            if eta > 0:
+                r.cpm = r.cpm * r_eta.real
+                r.zeta = np.full(r.cpm.size, r_eta.imag / abs(r_eta))
             parts.append(r)
             where.append(idx[plain][r.config])
             certified[idx[plain]] = r.certified
