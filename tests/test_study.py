@@ -353,16 +353,35 @@ def test_loss_factor_batch_equals_the_complex_modes_one_by_one():
 
 
 def test_damper_study_equals_the_damped_lumped_method():
+    """Dampers (batched complex modes in modal coordinates) against the per-model complex modes
+    of the assembled K, C, M: frequencies, ζ, shares, node counts, added flags; dampers heavy
+    enough to over-damp some modes (left out, counted), with and without a loss factor."""
+    import warnings
+
+    from analyzer.mechanics.lumped import overdamped_count
+
     model = two_sprung(random_beam(8))
-    df = study(model, {"sprung_mass[0].damping": "0:400:3"}, max_cpm=900)
+    vary = {"sprung_mass[0].damping": "0,200,5000", "sprung_mass[1].damping": "0,30",
+            "damping.loss_factor": "0,0.02"}
+    df = study(model, vary, max_cpm=900)
     assert "zeta" in df.columns
-    paths = parse_paths(["sprung_mass[0].damping"], model)
+    paths = parse_paths(list(vary), model)
+    over = 0
     for c, g in df.groupby("config"):
-        cfg = apply(model, paths, [g.iloc[0]["sprung_mass[0].damping"]])
-        ref = solve_modes(cfg, "lumped", max_cpm=900)
+        cfg = apply(model, paths, g.iloc[0][list(vary)].to_numpy(dtype=float))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = solve_modes(cfg, "lumped", max_cpm=900)
+        over += overdamped_count(cfg.beam, cfg.sprung_masses, cfg.loss_factor)
+        assert len(ref) == len(g) == g.certified_modes.iloc[0]
         np.testing.assert_allclose(g.frequency_cpm, [m.cpm for m in ref], rtol=1e-9)
-        np.testing.assert_allclose(g.zeta, [m.damping_ratio or 0.0 for m in ref], atol=1e-12, rtol=1e-9)
-    assert (df[df.config == 0].zeta == 0).all() and (df[df.config == 2].zeta > 0).any()
+        np.testing.assert_allclose(g.zeta, [m.damping_ratio or 0.0 for m in ref], atol=1e-12, rtol=1e-8)
+        np.testing.assert_allclose(g.sprung_energy_fraction, [m.sprung_energy_fraction for m in ref],
+                                   rtol=1e-6, atol=1e-10)
+        assert g.nodes.tolist() == [m.nodes if m.nodes is not None else pd_na() for m in ref]
+        assert g.added.tolist() == [m.added for m in ref]
+    assert (df[df.config == 0].zeta == 0).all() and (df[df.config == 11].zeta > 0).any()
+    assert over > 0 and df.attrs["study"]["overdamped_modes_left_out"] == over
     assert df.attrs["study"]["cross_check"]["worst_relative_difference"] < 1e-9
 
 

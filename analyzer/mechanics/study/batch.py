@@ -30,10 +30,11 @@ a sign is within round-off (a natural frequency or an f0 at the count's ω) the 
 is counted again on its own assembled K − ω²M (:func:`~analyzer.mechanics.lumped.inertia`),
 and a count that is still uncertain is an error: the listed modes' edge is ambiguous there.
 
-Configurations with dampers are solved one by one (the complex modes of
-:func:`~analyzer.mechanics.lumped.damped_system_modes`), complete when the quadratic
-eigenproblem's 2E roots are all accounted for (oscillating pairs and over-damped real roots).
-A loss factor alone keeps the undamped modes (s = jω·sqrt(1 + iη)): the caller uses this batch.
+Configurations with dampers are batched the same way (:func:`solve_damped`: the method of
+:func:`analyzer.mechanics.damped.complex_modes` on stacked modal-coordinate matrices; the
+dampers' C = Σ c_i·v_i·v_iᵀ), complete when every configuration's quadratic eigenproblem has
+its 2E roots accounted for (oscillating pairs and over-damped real roots). A loss factor
+alone keeps the undamped modes (s = jω·sqrt(1 + iη)): the caller uses the undamped batch.
 """
 from __future__ import annotations
 
@@ -44,11 +45,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from ...errors import ModelError
-from ..lumped import (
-    assemble, condensed, damped_system_modes, inertia, sprung_energy_fractions,
-)
+from ..lumped import assemble, condensed, inertia
 from ..model import Beam, SprungMass
-from ..modes import ADDED_FRACTION, NODE_THRESHOLD, make_mode, real_mode_vector
+from ..modes import ADDED_FRACTION, NODE_THRESHOLD
 from ..paths import SprungArrays
 
 TWO_PI = 2.0 * math.pi
@@ -264,33 +263,87 @@ def _certify(basis: BeamBasis, sp: SprungArrays, omega: float, listed: np.ndarra
     return elastic
 
 
-def solve_damped(beam: Beam, sprung: list[SprungMass], loss_factor: float,
-                 omega_max: float | None) -> Rows:
-    """The complex modes (ω_d ≤ ``omega_max``) of one damped configuration, as :class:`Rows`."""
-    system = assemble(beam, sprung)
-    cm = damped_system_modes(system, loss_factor)
-    E = cm.undamped_omega.size
-    found = cm.s.size + cm.overdamped.size // 2
-    if found != E:
-        raise _ConfigError(0, f"the complex eigenproblem accounts for {found} of its {E} modes")
-    frac = sprung_energy_fractions(system, cm.vectors)
-    ny = system.y.size
-    out = {k: [] for k in ("mode", "cpm", "nodes", "added", "fraction", "zeta")}
-    for j, s in enumerate(cm.s):
-        w = float(s.imag)
-        if omega_max is not None and w > omega_max:
-            break
-        v = real_mode_vector(np.concatenate([cm.vectors[system.y, j], cm.vectors[system.z, j]]))
-        m = make_mode(w, v[:ny], v[ny:], "lumped", sprung_energy_fraction=frac[j], s=complex(s))
-        out["mode"].append(j + 1)
-        out["cpm"].append(m.cpm)
-        out["nodes"].append(-1 if m.nodes is None else m.nodes)
-        out["added"].append(m.added)
-        out["fraction"].append(m.sprung_energy_fraction)
-        out["zeta"].append(m.damping_ratio)
-    r = len(out["mode"])
-    return Rows(config=np.zeros(r, dtype=np.int64), mode=np.array(out["mode"], dtype=np.int64),
-                cpm=np.array(out["cpm"], dtype=float), nodes=np.array(out["nodes"], dtype=np.int64),
-                added=np.array(out["added"], dtype=bool), fraction=np.array(out["fraction"], dtype=float),
-                zeta=np.array(out["zeta"], dtype=float), certified=np.array([r], dtype=np.int64),
-                overdamped=np.array([cm.overdamped.size // 2], dtype=np.int64))
+def _stiffness(basis: BeamBasis, sp: SprungArrays, coef: np.ndarray) -> np.ndarray:
+    """diag(Ω², 0)·[coef is K] + Σ_i coef_i·v_i·v_iᵀ in modal coordinates [C, n, n]; with
+    ``coef`` the dampers c_i (and no Ω²) it is the damping matrix (a damper acts along the
+    spring's own v_i: its energy is ½c_i(ż_i − ẏ_P)²)."""
+    C, S = sp.mass.shape
+    n_m = basis.omega2.size
+    n = n_m + S
+    P = basis.phi_y[sp.station]  # [C, S, n_m]
+    out = np.zeros((C, n, n))
+    cP = coef[:, :, None] * P
+    out[:, :n_m, :n_m] = np.einsum("csj,csk->cjk", cP, P)
+    coupling = -cP / np.sqrt(sp.mass)[:, :, None]
+    out[:, n_m:, :n_m] = coupling
+    out[:, :n_m, n_m:] = coupling.transpose(0, 2, 1)
+    out[:, np.arange(n_m, n), np.arange(n_m, n)] = coef / sp.mass
+    return out
+
+
+def solve_damped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) -> Rows:
+    """The complex modes (ω_d ≤ ``omega_max``) of C configurations with dampers (and loss
+    factors), batched: M = I, H and the dampers' C in the modal coordinates above, then the
+    method of :func:`analyzer.mechanics.damped.complex_modes` on the stack — the elastic basis
+    of H (``eigh``), C_e = VᵀCV, and the linearisation
+    s·x = [[0, Ω], [−(1 + iη)Ω, −C_e]]·x (``eig``). Complete when every configuration's 2E
+    roots are accounted for (oscillating pairs, over-damped real roots)."""
+    from ..damped import REAL_RTOL
+    from ..modes import UNDAMPED_RTOL
+
+    C, S = sp.mass.shape
+    n_m = basis.omega2.size
+    H = _stiffness(basis, sp, sp.K)
+    H[:, np.arange(n_m), np.arange(n_m)] += basis.omega2
+    Cm = _stiffness(basis, sp, sp.damping)
+    w, V = np.linalg.eigh(H)
+    top = w[:, -1]
+    if np.any(np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]) or np.any(w[:, 2] <= RIGID_RTOL * top):
+        k = int(np.flatnonzero((np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]).any(axis=1)
+                               | (w[:, 2] <= RIGID_RTOL * top))[0])
+        raise _ConfigError(k, "the batch solve did not find exactly two rigid-body modes "
+                              "(a mechanism, or a badly conditioned model)")
+    V = V[:, :, 2:]  # the elastic basis: the dampers do not move the rigid-body modes (C·r = 0)
+    Om = np.sqrt(w[:, 2:])
+    E = Om.shape[1]
+    Ce = np.einsum("cji,cjk,ckl->cil", V, Cm, V)
+    lossy = bool(np.any(sp.loss_factor > 0))
+    A = np.zeros((C, 2 * E, 2 * E), dtype=complex if lossy else float)
+    idx = np.arange(E)
+    A[:, idx, E + idx] = Om
+    A[:, E + idx, idx] = -(1.0 + 1j * sp.loss_factor[:, None]) * Om if lossy else -Om
+    A[:, E:, E:] = -Ce
+    lam, X = np.linalg.eig(A)
+    real = np.abs(lam.imag) <= REAL_RTOL * np.abs(lam)
+    osc = ~real & (lam.imag > 0)
+    over = np.count_nonzero(real & (lam.real < 0), axis=1) // 2
+    found = osc.sum(axis=1) + over
+    if np.any(found != E):
+        k = int(np.flatnonzero(found != E)[0])
+        raise _ConfigError(k, f"the complex eigenproblem accounts for {found[k]} of its {E} modes")
+    key = np.where(osc, lam.imag, np.inf)
+    order = np.argsort(key, axis=1, kind="stable")
+    s_sorted = np.take_along_axis(lam, order, axis=1)
+    keep = np.arange(2 * E)[None, :] < osc.sum(axis=1)[:, None]
+    if omega_max is not None:
+        keep &= s_sorted.imag <= omega_max
+    ci, ji = np.nonzero(keep)
+    col = order[ci, ji]
+    s = s_sorted[ci, ji]
+    eta = X[ci, E:, col] / s[:, None]  # the velocity half s·η, [R, E]
+    x = np.einsum("rij,rj->ri", V[ci], eta)  # modal coordinates [R, n]
+    frac = np.sum(np.abs(x[:, n_m:]) ** 2, axis=1) / np.sum(np.abs(x) ** 2, axis=1)
+    y = x[:, :n_m] @ basis.phi_y.T
+    z = x[:, n_m:] / np.sqrt(sp.mass[ci])
+    u = np.concatenate([y, z], axis=1)  # rotated so that the largest entry is real (real_mode_vector)
+    big = u[np.arange(u.shape[0]), np.argmax(np.abs(u), axis=1)]
+    u = (u * (np.abs(big) / np.where(big == 0, 1.0, big))[:, None]).real
+    yr, zr = u[:, : y.shape[1]], u[:, y.shape[1]:]
+    amp = np.maximum(np.abs(yr).max(axis=1), np.abs(zr).max(axis=1, initial=0.0))
+    nodes = count_nodes_many(yr, amp)
+    mag = np.abs(s)
+    zeta = np.where(-s.real <= UNDAMPED_RTOL * mag, 0.0, -s.real / mag)
+    listed = np.bincount(ci, minlength=C)
+    return Rows(config=ci.astype(np.int64), mode=(ji + 1).astype(np.int64), cpm=s.imag * 60.0 / TWO_PI,
+                nodes=nodes.astype(np.int64), added=frac > ADDED_FRACTION, fraction=frac, zeta=zeta,
+                certified=listed.astype(np.int64), overdamped=over.astype(np.int64))

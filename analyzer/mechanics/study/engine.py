@@ -26,7 +26,7 @@ from ..model import Model
 from ..paths import apply, describe, parse_paths
 from .design import Design, make_design, parse_spec
 from .solve import (
-    METHODS, Chunk, StudyContext, StudyError, check_max_cpm, is_damped_study, lumped_rows, solve_chunk,
+    METHODS, Chunk, StudyContext, StudyError, check_max_cpm, is_damped_study, solve_chunk,
 )
 
 #: the cross-check fails beyond this relative difference of a frequency (or |s|)

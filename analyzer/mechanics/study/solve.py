@@ -144,15 +144,16 @@ def lumped_rows(ctx: StudyContext, start: int, values: np.ndarray) -> Rows:
             parts.append(r)
             where.append(idx[plain][r.config])
             certified[idx[plain]] = r.certified
-        for k in np.flatnonzero(damped):
+        viscous = np.flatnonzero(damped)
+        if viscous.size:
             try:
-                r = solve_damped(beam, sp.sprung_masses(k), float(sp.loss_factor[k]), om)
-            except (_ConfigError, ModelError) as exc:
-                raise _named(ctx, start, values, int(idx[k]), exc.message) from None
+                r = solve_damped(basis, sp.take(viscous), om)
+            except _ConfigError as exc:
+                raise _named(ctx, start, values, int(idx[viscous[exc.index]]), exc.message) from None
             parts.append(r)
-            where.append(np.full(r.mode.size, idx[k]))
-            certified[idx[k]] = r.certified[0]
-            overdamped[idx[k]] = r.overdamped[0]
+            where.append(idx[viscous][r.config])
+            certified[idx[viscous]] = r.certified
+            overdamped[idx[viscous]] = r.overdamped
     if not parts:
         e_i, e_f = np.zeros(0, dtype=np.int64), np.zeros(0)
         return Rows(e_i, e_i, e_f, e_i, np.zeros(0, dtype=bool), e_f, e_f, certified, overdamped)
