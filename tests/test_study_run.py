@@ -17,7 +17,9 @@ from analyzer.errors import ModelError
 from analyzer.mechanics.modelfile import loads_model
 from analyzer.mechanics.study.engine import study
 
-pd = pytest.importorskip("pandas")  # installed by .[test]; the CLI's CSV path needs none of these
+import distributed  # noqa: E402  (.[test] installs dask[distributed], pandas and pyarrow: no skips)
+import pandas as pd  # noqa: E402
+import pyarrow  # noqa: E402,F401
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 SPRUNG10 = MODELS / "gopher_nonuniform_sprung10.toml"
@@ -30,7 +32,6 @@ def local_table():
 
 
 def test_dask_cluster_gives_exactly_the_local_table(local_table):
-    distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         remote = study(str(SPRUNG10), VARY, max_cpm=600, scheduler=cluster.scheduler_address)
@@ -40,7 +41,6 @@ def test_dask_cluster_gives_exactly_the_local_table(local_table):
 
 def test_dask_cluster_with_small_chunks_streams_in_order(local_table):
     """Many chunks in flight over two workers: the rows still come back in configuration order."""
-    distributed = pytest.importorskip("distributed")
     from analyzer.mechanics.modelfile import load_model
     from analyzer.mechanics.study.engine import prepare, to_dataframe
 
@@ -63,7 +63,6 @@ def test_process_pool_gives_exactly_the_local_table(local_table):
 
 
 def test_unreachable_scheduler_is_a_clear_error():
-    pytest.importorskip("distributed")
     from analyzer.mechanics.study.solve import StudyError
 
     with pytest.raises(StudyError, match="cannot connect"):
@@ -89,7 +88,6 @@ def test_csv_output_is_the_table(tmp_path, local_table):
 
 
 def test_parquet_output_carries_the_metadata(tmp_path, local_table):
-    pytest.importorskip("pyarrow")
     from analyzer.output.study_files import read_metadata
 
     out = tmp_path / "s.parquet"
@@ -282,3 +280,25 @@ def test_hull_at_rest_is_an_empty_csv_field(tmp_path):
     for r in empty:
         assert float(r[head.index("frequency_cpm")]) == pytest.approx(300.0, rel=1e-9)
         assert r[head.index("added")] == "true"
+
+
+def test_missing_optional_packages_are_named(monkeypatch, tmp_path, capsys):
+    """Each optional package, when absent, is an error that names the extra to install."""
+    import sys
+
+    from analyzer.mechanics.study.engine import dask_client, import_pandas
+    from analyzer.mechanics.study.solve import StudyError
+    from analyzer.output.files import OutputError
+    from analyzer.output.study_files import import_pyarrow
+
+    for name in ("distributed", "pandas", "pyarrow"):
+        monkeypatch.setitem(sys.modules, name, None)  # `import name` now raises ImportError
+    with pytest.raises(StudyError, match=r"dask\[distributed\].*analyzer\[study\]"):
+        dask_client("tcp://127.0.0.1:1")
+    with pytest.raises(StudyError, match=r"pandas.*analyzer\[study\]"):
+        import_pandas()
+    with pytest.raises(OutputError, match=r"pyarrow.*analyzer\[study\]"):
+        import_pyarrow()
+    out = tmp_path / "s.parquet"
+    assert main(["study", str(SPRUNG10), "--vary", "sprung_mass[0].mass=1,2", "-o", str(out)]) == 2
+    assert "pyarrow" in capsys.readouterr().err and not out.exists()
