@@ -314,11 +314,12 @@ def test_hull_at_rest_mode_has_no_node_count():
 # ---- damping --------------------------------------------------------------------------------------
 
 def test_loss_factor_gives_the_closed_form_complex_modes():
-    """K(1 + iη) alone: every mode keeps its undamped shape, s_r = jω_r·sqrt(1 + iη), so
-    ζ = sin(atan(η)/2) and ω_d = ω_r·(1 + η²)^¼·cos(atan(η)/2), by lumped and by analog."""
-    model = Model("loss", gopher_mariner_nonuniform(), (SprungMass.from_spec(10, mass=20.0, f0_cpm=234.0),))
+    """A hull loss factor on a beam without sprung masses: every stiffness is K(1 + jη), every
+    mode keeps its undamped shape and s_r = jω_r·sqrt(1 + jη), so ζ = sin(atan(η)/2) and
+    ω_d = ω_r·(1 + η²)^¼·cos(atan(η)/2), by the batch and by the analog."""
+    model = Model("loss", gopher_mariner_nonuniform())
     eta = 0.06
-    undamped = lumped_modes(model.beam, model.sprung_masses)
+    undamped = lumped_modes(model.beam)
     df = study(model, {"damping.loss_factor": [0.0, eta]}, max_cpm=500)
     zeta = math.sin(math.atan(eta) / 2)
     factor = (1 + eta * eta) ** 0.25 * math.cos(math.atan(eta) / 2)
@@ -327,6 +328,7 @@ def test_loss_factor_gives_the_closed_form_complex_modes():
     expected = expected[expected <= 500]
     np.testing.assert_allclose(lossy.frequency_cpm, expected, rtol=1e-10)
     np.testing.assert_allclose(lossy.zeta, zeta, rtol=1e-9)
+    assert lossy.nodes.tolist() == [m.nodes for m in undamped][: len(lossy)]
     plain = df[df.config == 0]
     assert (plain.zeta == 0).all()
     np.testing.assert_allclose(plain.frequency_cpm, [m.cpm for m in undamped if m.cpm <= 500], rtol=1e-9)

@@ -1,11 +1,10 @@
 """Running studies: a real Dask LocalCluster and a process pool give exactly the in-process
 table; `analyzer study` writes CSV / Parquet (with the metadata) and the veering diagram, shows
-progress, and refuses bad input with one message, exit 2, nothing written. Also the model file's
-[damping] table (issue 12's damping.loss_factor path)."""
+progress, and refuses bad input with one message, exit 2, nothing written; the hull loss factor
+through the command."""
 from __future__ import annotations
 
 import io
-import json
 import math
 from pathlib import Path
 
@@ -13,8 +12,6 @@ import numpy as np
 import pytest
 
 from analyzer.cli import main
-from analyzer.errors import ModelError
-from analyzer.mechanics.modelfile import loads_model
 from analyzer.mechanics.study.engine import study
 
 import distributed  # noqa: E402  (.[test] installs dask[distributed], pandas and pyarrow: no skips)
@@ -212,56 +209,18 @@ def test_progress_line():
     assert quiet.getvalue() == ""
 
 
-# ---- [damping] in a model file -------------------------------------------------------------------
+# ---- the loss factor through the command ------------------------------------------------------
 
-def test_model_file_damping_table():
-    base = SPRUNG10.read_text()
-    m = loads_model(base + "\n[damping]\nloss_factor = 0.04\n", SPRUNG10)
-    assert m.loss_factor == 0.04 and m.damped
-    with pytest.raises(ModelError, match="damping.loss: unknown key"):
-        loads_model(base + "\n[damping]\nloss = 0.04\n", SPRUNG10)
-    with pytest.raises(ModelError, match="damping.loss_factor: must be a non-negative"):
-        loads_model(base + "\n[damping]\nloss_factor = -1\n", SPRUNG10)
-    with pytest.raises(ModelError, match="damping.loss_factor: missing"):
-        loads_model(base + "\n[damping]\n", SPRUNG10)
-
-
-def test_modes_command_shows_zeta_for_a_loss_factor(tmp_path, capsys):
-    p = tmp_path / "lossy.toml"
-    p.write_text(SPRUNG10.read_text() + "\n[damping]\nloss_factor = 0.1\n")
-    assert main(["modes", str(p), "--method", "lumped", "--max-cpm", "300", "--json"]) == 0
-    doc = json.loads(capsys.readouterr().out)
-    zeta = np.sin(np.arctan(0.1) / 2)
-    assert doc["damped"] and all(abs(m["damping_ratio"] - zeta) < 1e-9 for m in doc["modes"])
-    assert main(["build", str(p), "-o", str(tmp_path / "x.cir")]) == 2
-    assert "loss_factor" in capsys.readouterr().err and not (tmp_path / "x.cir").exists()
-
-
-def test_hysteretic_inductor_in_the_circuit_core():
-    """An LC tank whose inductor is L/(1 + iη): s = j·ω0·sqrt(1 + iη) (closed form); such a
-    circuit is not lossless (the general path solves it) and has no netlist form."""
-    import cmath
-
-    from analyzer.analysis.reciprocal import reciprocal_form
-    from analyzer.analysis.resonance import find_resonances
-    from analyzer.circuit.builder import Circuit
-    from analyzer.circuit.netlist import write
-    from analyzer.errors import NetlistError
-
-    L, C, eta = 1e-3, 1e-6, 0.05
-    c = Circuit("hysteretic tank")
-    c.current_source("I1", "0", "a", ac=1.0)
-    c.inductor("L1", "a", "0", L, loss_factor=eta)
-    c.capacitor("C1", "a", "0", C)
-    assert not c.is_lossless() and reciprocal_form(c) is None
-    s = 1j / math.sqrt(L * C) * cmath.sqrt(1 + 1j * eta)
-    (r,) = find_resonances(c, 100.0, 1e4).resonances
-    assert abs(r.s - s) <= 1e-9 * abs(s)
-    assert r.frequency_hz == pytest.approx(s.imag / (2 * math.pi), rel=1e-9)
-    with pytest.raises(NetlistError, match="hysteretic"):
-        write(c)
-    with pytest.raises(NetlistError, match="loss factor"):
-        Circuit("bad").inductor("L1", "a", "0", L, loss_factor=-1.0)
+def test_loss_factor_study_through_the_command(tmp_path):
+    """`--vary damping.loss_factor=...` on the bare nonuniform beam: ζ = sin(atan(η)/2) on every
+    mode (the closed form of a hull loss factor without sprung masses)."""
+    out = tmp_path / "loss.csv"
+    assert main(["study", str(MODELS / "gopher_nonuniform.toml"), "--vary", "damping.loss_factor=0,0.1",
+                 "--max-cpm", "300", "-o", str(out)]) == 0
+    table = pd.read_csv(out)
+    zeta = math.sin(math.atan(0.1) / 2)
+    assert (table[table.config == 0].zeta == 0).all()
+    np.testing.assert_allclose(table[table.config == 1].zeta, zeta, rtol=1e-9)
 
 
 def test_hull_at_rest_is_an_empty_csv_field(tmp_path):

@@ -3,10 +3,11 @@
 - ``analog`` (default): compile the model to its circuit, find the circuit's
   resonances with :func:`analyzer.analysis.resonance.find_resonances`, convert back;
 - ``lumped``: the same lumped model solved directly as K − ω²M;
-- ``exact``: continuous Euler–Bernoulli theory (uniform bending-only beams, no dampers).
+- ``exact``: continuous Euler–Bernoulli theory (uniform bending-only beams, no dampers,
+  no loss factor).
 
-With dampers ``analog`` and ``lumped`` give complex modes (damped natural frequency,
-ζ, Q; docs/theory.md §7.4).
+With dampers or a hull loss factor ``analog`` and ``lumped`` give complex modes (damped
+natural frequency, ζ, Q; docs/theory.md §7.4).
 """
 from __future__ import annotations
 
@@ -116,7 +117,7 @@ def solve_modes(model: Model, method: str = "analog", max_cpm: float | None = No
     (``None`` when the hull is at rest), ``sprung_energy_fraction`` and ``added``.
 
     Which frequency: an undamped model's modes carry their undamped natural frequency;
-    a model with dampers (``analog`` and ``lumped``) its damped natural frequency
+    a model with dampers or a loss factor (``analog`` and ``lumped``) its damped natural frequency
     ω_d = Im s, with ``damping_ratio`` ζ and ``q`` (over-damped modes, which do not
     oscillate, are left out, with a :class:`DampingWarning`).
 
@@ -135,7 +136,7 @@ def solve_modes(model: Model, method: str = "analog", max_cpm: float | None = No
         from .exact import exact_model_modes  # scipy.optimize: imported only here
 
         return exact_model_modes(model, max_cpm=max_cpm)
-    if model.damped:
+    if model.has_dampers:
         warn_overdamped(model)
     if method == "lumped":
         return lumped_modes(model.beam, model.sprung_masses, max_cpm=max_cpm, loss_factor=model.loss_factor)

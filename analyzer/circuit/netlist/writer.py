@@ -3,7 +3,6 @@ reads back as an equal circuit, every float exact."""
 from __future__ import annotations
 
 from ..builder import Circuit
-from ...errors import NetlistError
 from ..elements import (
     CCCS, CCVS, VCCS, VCVS, Capacitor, Coupling, CurrentSource, Element, IdealTransformer,
     Inductor, Resistor, VoltageSource,
@@ -30,8 +29,7 @@ def _element_line(e: Element) -> str:
         return " ".join(_safe(n, "node name") for n in ns)
 
     if isinstance(e, Inductor) and e.loss_factor:
-        raise NetlistError(f"cannot write element {e.name!r}: a hysteretic inductor (loss factor "
-                           f"{e.loss_factor!r}, complex inductance) has no netlist form")
+        return f"{name} {nodes(e.n1, e.n2)} {e.value!r} loss_factor={e.loss_factor!r}"
     if isinstance(e, (Resistor, Capacitor, Inductor)):
         return f"{name} {nodes(e.n1, e.n2)} {e.value!r}"
     if isinstance(e, Coupling):

@@ -30,11 +30,11 @@ a sign is within round-off (a natural frequency or an f0 at the count's ω) the 
 is counted again on its own assembled K − ω²M (:func:`~analyzer.mechanics.lumped.inertia`),
 and a count that is still uncertain is an error: the listed modes' edge is ambiguous there.
 
-Configurations with dampers are batched the same way (:func:`solve_damped`: the method of
-:func:`analyzer.mechanics.damped.complex_modes` on stacked modal-coordinate matrices; the
-dampers' C = Σ c_i·v_i·v_iᵀ), complete when every configuration's quadratic eigenproblem has
-its 2E roots accounted for (oscillating pairs and over-damped real roots). A loss factor
-alone keeps the undamped modes (s = jω·sqrt(1 + iη)): the caller uses the undamped batch.
+Configurations with dampers or a hull loss factor are batched the same way
+(:func:`solve_damped`: the method of :func:`analyzer.mechanics.damped.complex_modes` on stacked
+modal-coordinate matrices; the dampers' C = Σ c_i·v_i·v_iᵀ, the hull's K·(1 + jη) =
+diag((1 + jη)Ω², 0) with the springs real), complete when every configuration's quadratic
+eigenproblem has its 2E roots accounted for.
 """
 from __future__ import annotations
 
@@ -282,12 +282,13 @@ def _stiffness(basis: BeamBasis, sp: SprungArrays, coef: np.ndarray) -> np.ndarr
 
 
 def solve_damped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) -> Rows:
-    """The complex modes (ω_d ≤ ``omega_max``) of C configurations with dampers (and loss
-    factors), batched: M = I, H and the dampers' C in the modal coordinates above, then the
+    """The complex modes (ω_d ≤ ``omega_max``) of C configurations with dampers and/or a hull
+    loss factor, batched: M = I, H and the dampers' C in the modal coordinates above, then the
     method of :func:`analyzer.mechanics.damped.complex_modes` on the stack — the elastic basis
-    of H (``eigh``), C_e = VᵀCV, and the linearisation
-    s·x = [[0, Ω], [−(1 + iη)Ω, −C_e]]·x (``eig``). Complete when every configuration's 2E
-    roots are accounted for (oscillating pairs, over-damped real roots)."""
+    of H (``eigh``), C_e = VᵀCV, the hull's hysteretic part jη·G (G = Vᵀ·diag(Ω², 0)·V: the
+    springs are not lossy) and the linearisation s·x = [[0, Ω], [−(Ω + jη·G·Ω⁻¹), −C_e]]·x
+    (``eig``). Complete when every configuration's 2E roots are accounted for (oscillating
+    roots, over-damped real pairs; with η > 0 the non-causal twins, Im s < 0, are not modes)."""
     from ..damped import REAL_RTOL
     from ..modes import UNDAMPED_RTOL
 
@@ -311,7 +312,14 @@ def solve_damped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) ->
     A = np.zeros((C, 2 * E, 2 * E), dtype=complex if lossy else float)
     idx = np.arange(E)
     A[:, idx, E + idx] = Om
-    A[:, E + idx, idx] = -(1.0 + 1j * sp.loss_factor[:, None]) * Om if lossy else -Om
+    A[:, E + idx, idx] = -Om
+    if lossy:
+        # the hull's stiffness is diag(Ω², 0) in these coordinates (Φ are the bare beam's modes),
+        # the springs are not lossy: K_e = Ω_e² + jη·G, G = Vᵀ·diag(Ω², 0)·V; in the state
+        # [Ω_e·η, s·η] that is the block −(Ω_e + jη·G·Ω_e⁻¹)
+        hull = np.concatenate([basis.omega2, np.zeros(S)])
+        G = np.einsum("cji,j,cjk->cik", V, hull, V)
+        A[:, E:, :E] -= 1j * sp.loss_factor[:, None, None] * G / Om[:, None, :]
     A[:, E:, E:] = -Ce
     lam, X = np.linalg.eig(A)
     real = np.abs(lam.imag) <= REAL_RTOL * np.abs(lam)
