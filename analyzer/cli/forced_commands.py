@@ -233,8 +233,10 @@ def _natural_marks(args, model, hi: float) -> tuple[list[float], str]:
 
     beam = model.beam
     dofs = beam.sections + 1 + (beam.sections if beam.has_shear else 0) + len(model.sprung_masses)
-    if not model.damped:
-        return [m.cpm for m in lumped_modes(beam, model.sprung_masses, max_cpm=hi)], "natural frequency (lumped)"
+    if not model.damped:  # the band solver: any size
+        from ..mechanics.banded import banded_modes
+
+        return [m.cpm for m in banded_modes(beam, model.sprung_masses, max_cpm=hi)], "natural frequency (lumped)"
     if dofs <= MARK_DAMPED_DOFS:
         modes = lumped_modes(beam, model.sprung_masses, max_cpm=hi, loss_factor=model.loss_factor)
         return [m.cpm for m in modes], "damped natural frequency (lumped)"
