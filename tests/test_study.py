@@ -473,3 +473,16 @@ def test_given_alpha_is_cross_checked_like_with_like():
     np.testing.assert_allclose(lumped[lumped.config == 0].frequency_cpm, [m.cpm for m in nominal], rtol=1e-9)
     np.testing.assert_allclose(analog[analog.config == 0].frequency_cpm, [m.cpm for m in represented], rtol=1e-9)
     assert analog.frequency_cpm.iloc[0] > lumped.frequency_cpm.iloc[0] * 1.005  # bending modes ~0.66 % higher
+
+
+def test_a_model_too_big_for_the_dense_batch_is_refused():
+    """Each configuration is a dense eigenproblem of the massive DOFs: past the limit, a clear
+    error before anything is solved; below it, chunks shrink so a chunk stays a few hundred MB."""
+    from analyzer.mechanics.study.engine import CHUNK_ENTRIES, STUDY_MAX_DOF
+
+    big = Model("big", Beam.uniform(525.0, 1.5e10, 3.49, STUDY_MAX_DOF), (SprungMass.from_spec(3, mass=5.0, f0_cpm=300),))
+    with pytest.raises(StudyError, match=f"at most {STUDY_MAX_DOF}; this model has {STUDY_MAX_DOF + 2}"):
+        prepare(big, [("sprung_mass[0].f0_cpm", "100,200")])
+    mid = Model("mid", Beam.uniform(525.0, 1.5e10, 3.49, 400), (SprungMass.from_spec(3, mass=5.0, f0_cpm=300),))
+    s = prepare(mid, [("sprung_mass[0].f0_cpm", "100,200")])
+    assert s.chunk_size == CHUNK_ENTRIES // 402 ** 2

@@ -13,7 +13,7 @@ from .common import CliError, check_output_suffix, positive_int
 #: the library's key at the start of a message → the option that gave it
 _OPTIONS = {"design": "--design", "samples": "--samples", "max_cpm": "--max-cpm", "method": "--method",
             "workers": "--workers", "scheduler": "--scheduler", "cross_check": "--cross-check",
-            "vary": "--vary", "seed": "--seed"}
+            "vary": "--vary", "seed": "--seed", "beam": None}
 
 
 def _vary(text: str) -> tuple[str, str]:
@@ -68,6 +68,8 @@ def _option_error(exc: AnalyzerError, args, vary: list[tuple[str, str]]) -> Anal
         rest = msg[len(path) + 1:].strip() if msg.startswith(path + ":") else msg
         return CliError(f"--vary {path}={given[path]}: {rest}")
     key = head.split(" ")[0]
+    if key in _OPTIONS and _OPTIONS[key] is None:  # about the model file itself
+        return CliError(f"{args.model}: {msg}")
     if key in _OPTIONS:
         return CliError(f"{_OPTIONS[key]}: {msg[len(key) + 1:].strip()}")
     return exc

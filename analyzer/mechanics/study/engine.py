@@ -22,6 +22,7 @@ from typing import Callable, Iterator, Sequence
 import numpy as np
 
 from ...errors import ModelError
+from ..lumped import massive_dof_count
 from ..model import Model
 from ..paths import apply, describe, parse_paths
 from .design import Design, make_design, parse_spec
@@ -34,6 +35,12 @@ CROSS_CHECK_TOLERANCE = 1e-6
 #: configurations per chunk: the lumped batch (a few MB of stacked matrices) / the analog
 CHUNK_LUMPED = 1000
 CHUNK_ANALOG = 1
+#: the lumped batch stacks one dense (n × n) matrix per configuration (n the massive DOFs):
+#: a chunk holds at most this many matrix entries (8 bytes each, a few copies in the solvers)
+CHUNK_ENTRIES = 20_000_000
+#: most massive DOFs (stations, rotations with rotary inertia, sprung masses) of a study's
+#: model: each configuration is a dense eigenproblem of that size (as a damped model's modes are)
+STUDY_MAX_DOF = 1000
 #: chunks in flight per worker
 WINDOW_PER_WORKER = 3
 
@@ -68,7 +75,9 @@ class Study:
         self.scheduler = scheduler
         self.cross_check_size = cross_check
         self.seed = seed
-        self.chunk_size = chunk_size or (CHUNK_LUMPED if ctx.method == "lumped" else CHUNK_ANALOG)
+        n = massive_dof_count(ctx.model.beam, ctx.model.sprung_masses)
+        self.chunk_size = chunk_size or (max(1, min(CHUNK_LUMPED, CHUNK_ENTRIES // (n * n)))
+                                         if ctx.method == "lumped" else CHUNK_ANALOG)
         self.metadata: dict | None = None
         self.sample = cross_check_sample(design.size, cross_check, seed)
 
@@ -391,6 +400,12 @@ def prepare(model: Model, vary: Sequence[tuple[str, str | Sequence[float]]], *, 
         raise StudyError(f"seed: must be a non-negative integer, got {seed!r}")
     if isinstance(cross_check, bool) or not isinstance(cross_check, int) or cross_check < 3:
         raise StudyError(f"cross_check: every study cross-checks at least 3 configurations, got {cross_check!r}")
+    n = massive_dof_count(model.beam, model.sprung_masses)
+    if n > STUDY_MAX_DOF:
+        raise StudyError(f"beam: a study solves each configuration as a dense eigenproblem of its degrees of "
+                         f"freedom with mass, at most {STUDY_MAX_DOF}; this model has {n} ({model.beam.sections} "
+                         f"sections, {len(model.sprung_masses)} sprung mass(es)): use fewer sections (or "
+                         "`analyzer modes` for single models of any size)")
     texts = [str(p) for p, _ in vary]
     paths = parse_paths(texts, model)
     specs, spec_texts = [], []
