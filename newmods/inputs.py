@@ -268,7 +268,7 @@ class InputReader:
             raise InputError(f"{lead}the input files add up to more than "
                              f"{_size(self.total_limit)} (the limit for one command)", where)
         try:
-            text = decode_text(data, shown)
+            text = decode_text(data, shown, what if location is None else "")
         except InputError as exc:
             if location is None:
                 raise

@@ -59,9 +59,10 @@ from analyzer.errors import AnalyzerError, Location
 __all__ = ["MANIFEST", "TEMP_PREFIX", "Committed", "Content", "FileTarget", "FolderTarget",
            "OutputError", "Outputs", "clean_leftovers", "is_leftover"]
 
-#: what a command may stage: the bytes, text (written as UTF-8), or a callable
-#: returning either (called at commit, before anything is written)
-Content = Union[bytes, str, Callable[[], Union[bytes, str]]]
+#: what a command may stage: the bytes, text (written as UTF-8), an iterable of
+#: bytes/text chunks (streamed into the temporary file: a 350 MB JSON document never
+#: exists in memory at once), or a callable returning any of these (called at commit)
+Content = Union[bytes, str, Iterable[Union[bytes, str]], Callable[[], Union[bytes, str, Iterable[Union[bytes, str]]]]]
 
 #: start of every temporary file's name
 TEMP_PREFIX = ".analyzer-tmp-"
@@ -114,6 +115,46 @@ def _encode(data: bytes | str) -> bytes:
     if isinstance(data, (bytes, bytearray, memoryview)):
         return bytes(data)
     raise TypeError(f"an output must be bytes or str, got {type(data).__name__}")
+
+
+def _render(content) -> "bytes | _Stream":
+    """Bytes of a staged content, or a stream of its chunks (written at commit)."""
+    value = content() if callable(content) else content
+    if isinstance(value, (str, bytes, bytearray, memoryview)):
+        return _encode(value)
+    try:
+        return _Stream(iter(value))
+    except TypeError:
+        raise TypeError(f"an output must be bytes, str or an iterable of them, got "
+                        f"{type(value).__name__}") from None
+
+
+class _Stream:
+    """The chunks of a streamed output (consumed once, while its temporary file is written)."""
+
+    def __init__(self, chunks):
+        self.chunks = chunks
+
+    def __iter__(self):
+        for chunk in self.chunks:
+            if chunk:
+                yield _encode(chunk)
+
+
+def _spool(stream: "_Stream"):
+    """A streamed stdout output rendered into an anonymous temporary file first, so that
+    a failing chunk leaves stdout untouched too (and memory stays small)."""
+    import tempfile
+
+    spool = tempfile.TemporaryFile()
+    try:
+        for chunk in stream:
+            spool.write(chunk)
+        spool.seek(0)
+    except BaseException:
+        spool.close()
+        raise
+    return spool
 
 
 # ---- paths -------------------------------------------------------------------------
@@ -477,10 +518,12 @@ class Outputs:
             if isinstance(t, FileTarget):
                 if t.content is None:
                     raise RuntimeError(f"output {t.path} was staged without content")
-                rendered.append((t, _encode(t.content() if callable(t.content) else t.content)))
+                data = _render(t.content)
+                if t.real is None and isinstance(data, _Stream):
+                    data = _spool(data)
+                rendered.append((t, data))
             else:
-                rendered.append((t, {name: _encode(c() if callable(c) else c)
-                                     for name, c in t.files.items()}))
+                rendered.append((t, {name: _render(c) for name, c in t.files.items()}))
         plan: list[_Write] = []
         removals: list[tuple[str, str]] = []  # (shown, absolute) of files a folder no longer has
         manifests: list[tuple[FolderTarget, set[str], set[str]]] = []  # folder, old, new
@@ -598,7 +641,11 @@ def _write_temp(w: _Write, guard: "_Guard") -> None:
                     os.fchown(fd, *w.owner)
                 except OSError:
                     pass
-        _write_all(fd, w.data)
+        if isinstance(w.data, _Stream):
+            for chunk in w.data:
+                _write_all(fd, chunk)
+        else:
+            _write_all(fd, w.data)
         _fsync(fd)
     except OSError as exc:
         raise OutputError(w.shown, f"cannot write: {_strerror(exc)}") from None
@@ -653,9 +700,24 @@ def _sync_folder(folder: str) -> None:
 
 # ---- standard output ----------------------------------------------------------------------
 
-def _write_stdout(data: bytes) -> bool:
-    """Write ``data`` to standard output, checked. Returns True when stdout is a closed
-    pipe (nothing more can be written: a normal end, e.g. ``| head``)."""
+def _write_stdout(data) -> bool:
+    """Write ``data`` (bytes, or a spooled file of them) to standard output, checked.
+    Returns True when stdout is a closed pipe (nothing more can be written: a normal
+    end, e.g. ``| head``)."""
+    if not isinstance(data, bytes):
+        try:
+            try:
+                sys.stdout.fileno()
+            except (AttributeError, OSError, ValueError):  # captured (a test): text at once
+                return _write_stdout(data.read())
+            while True:
+                chunk = data.read(1 << 20)
+                if not chunk:
+                    return False
+                if _write_stdout(chunk):
+                    return True
+        finally:
+            data.close()
     stream = sys.stdout
     try:
         stream.flush()

@@ -598,3 +598,72 @@ def test_a_member_replaced_by_a_directory_is_refused(tmp_path):
     with pytest.raises(OutputError, match="'a.png' is a directory now"):
         report(tmp_path, ["index.html"])
     assert (rep / "a.png" / "precious").read_text() == "x"
+
+
+# ---- streamed content ---------------------------------------------------------------------------
+
+def test_a_streamed_output_is_written_chunk_by_chunk(tmp_path):
+    seen = []
+
+    def chunks():
+        for k in range(1000):
+            seen.append(k)
+            yield f"{k}\n"
+
+    out = Outputs()
+    out.file(tmp_path / "o.txt", chunks)
+    assert seen == []  # nothing rendered before commit
+    out.commit()
+    assert (tmp_path / "o.txt").read_text() == "".join(f"{k}\n" for k in range(1000))
+
+
+def test_a_stream_that_fails_half_way_leaves_every_target_untouched(tmp_path):
+    (tmp_path / "a.json").write_text("old a\n")
+    (tmp_path / "b.png").write_bytes(b"old b")
+    before = snapshot(tmp_path)
+
+    def chunks():
+        yield "[1, 2, "
+        raise RuntimeError("render failed")
+
+    out = Outputs()
+    out.file(tmp_path / "b.png", b"new b", option="--plot")
+    out.file(tmp_path / "a.json", chunks)
+    with pytest.raises(RuntimeError, match="render failed"):
+        out.commit()
+    assert snapshot(tmp_path) == before
+
+
+def test_a_streamed_stdout_is_spooled_and_complete(tmp_path):
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT)!r})
+        from newmods.outputs import Outputs
+        out = Outputs()
+        out.file("-", (f"line {{k}} é\\n" for k in range(200_000)))
+        out.commit()
+    """)
+    with open(tmp_path / "captured", "wb") as fh:
+        r = subprocess.run([sys.executable, "-c", script], stdout=fh, stderr=subprocess.PIPE, timeout=60)
+    assert r.returncode == 0 and r.stderr == b""
+    assert (tmp_path / "captured").read_text() == "".join(f"line {k} é\n" for k in range(200_000))
+
+
+def test_a_failing_streamed_stdout_writes_nothing(tmp_path):
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT)!r})
+        from newmods.outputs import Outputs
+        def chunks():
+            yield "partial"
+            raise RuntimeError("render failed")
+        out = Outputs()
+        out.file("-", chunks)
+        try:
+            out.commit()
+        except RuntimeError:
+            sys.exit(3)
+    """)
+    with open(tmp_path / "captured", "wb") as fh:
+        r = subprocess.run([sys.executable, "-c", script], stdout=fh, timeout=60)
+    assert r.returncode == 3 and (tmp_path / "captured").read_bytes() == b""
