@@ -435,6 +435,8 @@ class Outputs:
     def _check_parent(self, shown: str, option: str, real: str) -> None:
         parent = os.path.dirname(real)
         shown_parent = os.path.dirname(shown) or "."
+        if os.path.realpath(shown_parent) != parent:  # through a symbolic link: say where
+            shown_parent = parent
         try:
             pst = os.stat(parent)
         except FileNotFoundError:

@@ -667,3 +667,10 @@ def test_a_failing_streamed_stdout_writes_nothing(tmp_path):
     with open(tmp_path / "captured", "wb") as fh:
         r = subprocess.run([sys.executable, "-c", script], stdout=fh, timeout=60)
     assert r.returncode == 3 and (tmp_path / "captured").read_bytes() == b""
+
+
+def test_a_link_into_a_missing_folder_names_that_folder(tmp_path):
+    (tmp_path / "o.csv").symlink_to(tmp_path / "gone" / "o.csv")
+    with pytest.raises(OutputError) as err:
+        Outputs().file(tmp_path / "o.csv", "x")
+    assert str(err.value) == f"{tmp_path / 'o.csv'}: -o: folder {str(tmp_path / 'gone')!r} does not exist"
