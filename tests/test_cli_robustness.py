@@ -366,7 +366,7 @@ def test_seeded_fuzz_of_shipped_decks(tmp_path, capsys):
             assert not any(out.iterdir()), text
 
 
-@pytest.mark.parametrize("line, msg", [("\x00 a 0 1", "unknown element '\\x00'"),
+@pytest.mark.parametrize("line, msg", [("\x00 a 0 1", "netlist holds a NUL byte (column 1): a binary file, not text"),
                                        (".fo\x1bo", "unsupported dot-command '.fo\\x1bo'")])
 def test_control_characters_stay_out_of_messages(tmp_path, capsys, line, msg):
     p = deck(tmp_path, f"t\nI1 0 a AC 1\nR1 a 0 1\n{line}\n")

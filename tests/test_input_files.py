@@ -1,4 +1,4 @@
-"""Input guards (newmods/inputs.py): regular files only, without blocking; size caps;
+"""Input guards (analyzer/inputs.py): regular files only, without blocking; size caps;
 each real path read once; UTF-16/32 and binary files named as such; the
 ``--restrict-includes`` path policy; messages that quote little, escaped."""
 from __future__ import annotations
@@ -12,12 +12,9 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
 from analyzer.errors import Location  # noqa: E402
-from newmods import inputs  # noqa: E402
-from newmods.inputs import InputError, InputReader, PathPolicy, decode_text, quote  # noqa: E402
+from analyzer import inputs  # noqa: E402
+from analyzer.inputs import InputError, InputReader, PathPolicy, decode_text, quote  # noqa: E402
 
 
 def read_in_thread(reader, path, **kw):
@@ -81,7 +78,7 @@ def test_a_directory_and_a_socket_are_refused(tmp_path):
 def test_a_missing_file(tmp_path):
     with pytest.raises(InputError) as err:
         InputReader().read(str(tmp_path / "nope.cir"), what="netlist")
-    assert str(err.value) == f"{tmp_path / 'nope.cir'}: netlist cannot read: No such file or directory"
+    assert str(err.value) == f"{tmp_path / 'nope.cir'}: cannot read netlist: No such file or directory"
 
 
 # ---- size caps -------------------------------------------------------------------------------

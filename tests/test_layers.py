@@ -1,5 +1,6 @@
 """The package's architecture as a test: no import cycles, and no module imports a layer above
-its own (errors ← circuit ← analysis ← mechanics ← output ← cli).
+its own (errors ← circuit ← analysis ← mechanics ← output ← cli; ``_lazy`` and ``inputs`` sit
+beside errors).
 
 Every import is read from the source with ``ast`` — module-level and function-level (lazy)
 imports alike; only imports under ``if TYPE_CHECKING:`` are left out, since they never run.
@@ -74,8 +75,10 @@ def layer(name: str) -> int | None:
     if len(parts) < 2 or name == "analyzer.__main__":
         return None  # the facade
     top = parts[1]
-    if top == "_lazy":
-        return 0  # the lazy-names helper every package __init__ uses, beside errors
+    if top in ("_lazy", "inputs"):
+        # beside errors: the lazy-names helper every package __init__ uses, and the input
+        # guards that the netlist reader (circuit) and the model file reader (mechanics) share
+        return 0
     return LAYERS.index(top) if top in LAYERS else None
 
 

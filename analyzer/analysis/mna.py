@@ -123,22 +123,27 @@ class MnaSystem:
         """``G + jωC`` at one angular frequency (rad/s)."""
         return (self.G + (1j * omega) * self.C).tocsc()
 
-    def solve(self, omega: np.ndarray, rhs: np.ndarray | None = None) -> np.ndarray:
+    def solve(self, omega: np.ndarray, rhs: np.ndarray | None = None,
+              rows: np.ndarray | None = None) -> np.ndarray:
         """Solve at each angular frequency.
 
         Parameters
         ----------
         omega : (F,) rad/s
         rhs : (N,) or None (the circuit's own sources)
+        rows : (R,) indices of the unknowns wanted, or None for all of them. Only those
+            are kept, so memory is (F, R), never (F, N): a 4,001-node ladder swept at
+            1e6 points for one probe needs 16 MB, not 60 GiB.
 
         Returns
         -------
-        (F, N) complex: the unknown vector at each frequency.
+        (F, N) complex, or (F, R) with ``rows``: the unknowns at each frequency.
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
         b = self.b if rhs is None else np.asarray(rhs, dtype=complex)
         n = self.size
-        out = np.empty((omega.size, n), dtype=complex)
+        keep = np.arange(n) if rows is None else np.asarray(rows, dtype=int)
+        out = np.empty((omega.size, keep.size), dtype=complex)
         if n == 0:
             return out
         if n <= DENSE_LIMIT:
@@ -148,15 +153,16 @@ class MnaSystem:
                 w = omega[s:s + batch]
                 A = Gd[None, :, :] + (1j * w)[:, None, None] * Cd[None, :, :]
                 try:
-                    out[s:s + batch] = np.linalg.solve(A, np.broadcast_to(b, (w.size, n))[..., None])[..., 0]
+                    x = np.linalg.solve(A, np.broadcast_to(b, (w.size, n))[..., None])[..., 0]
                 except np.linalg.LinAlgError:
-                    for k, wk in enumerate(w):
-                        out[s + k] = self._solve_sparse(wk, b)
-            self._check_finite(omega, out)
+                    x = np.array([self._solve_sparse(wk, b) for wk in w])
+                self._check_finite(w, x)
+                out[s:s + batch] = x[:, keep]
             return out
         for k, wk in enumerate(omega):
-            out[k] = self._solve_sparse(wk, b)
-        self._check_finite(omega, out)
+            x = self._solve_sparse(wk, b)
+            self._check_finite(omega[k:k + 1], x[None, :])
+            out[k] = x[keep]
         return out
 
     def _solve_sparse(self, omega: float, b: np.ndarray) -> np.ndarray:

@@ -77,7 +77,18 @@ def parse_raw(data: bytes) -> RawAc:
         if in_vars and line.strip():
             names.append(line.split()[1].lower())
     names = names[:nvars]
-    body = np.frombuffer(data, dtype="<f8", count=npoints * nvars * 2, offset=at + len(marker))
-    values = body.reshape(npoints, nvars, 2)
-    cplx = values[..., 0] + 1j * values[..., 1]
-    return RawAc(cplx[:, 0].real.copy(), {n: cplx[:, k].copy() for k, n in enumerate(names) if k})
+    # Read the pairs as complex numbers, never as re + 1j·im: ngspice (39 at least) leaves
+    # the imaginary part of the frequency column uninitialised (CKTacDump sets only the
+    # union's rValue, outitf.c writes its cValue) - it is whatever the stack held, the
+    # same in every row, and when that bit pattern is an inf or a NaN (exponent all
+    # ones: about 1 run in 2,000), 1j·im is nan + inf·j and every frequency became NaN.
+    need = npoints * nvars * 16
+    if len(data) - (at + len(marker)) < need:
+        raise NgspiceError(f"raw file is truncated: {npoints} points × {nvars} vectors need "
+                           f"{need} bytes of data")
+    cplx = np.frombuffer(data, dtype="<c16", count=npoints * nvars, offset=at + len(marker))
+    cplx = cplx.reshape(npoints, nvars)
+    freq = cplx[:, 0].real.copy()  # its imaginary part is garbage: ignored
+    if not (np.all(np.isfinite(freq)) and np.all(freq >= 0) and np.all(np.diff(freq) > 0)):
+        raise NgspiceError("raw file: the frequencies are not finite, non-negative and increasing")
+    return RawAc(freq, {n: cplx[:, k].copy() for k, n in enumerate(names) if k})

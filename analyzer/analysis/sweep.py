@@ -88,8 +88,12 @@ def sweep_voltages(circuit: Circuit, frequency_hz: np.ndarray, probes: list[str]
         form = reciprocal_form(circuit)
     if form is not None:
         return form.sweep(f, probes)
-    result = sweep(circuit, f)
-    out = np.empty((f.size, len(probes)), dtype=complex)
-    for k, p in enumerate(probes):
-        out[:, k] = result.voltage(p)
+    # only the probed unknowns are kept: memory is (F, P), whatever the circuit's size
+    system = MnaSystem.assemble(circuit)
+    names = [canonical_node(p) for p in probes]
+    rows = np.array([system.index(p) for p in names if p != "0"], dtype=int)
+    x = system.solve(2 * np.pi * f, rows=rows)
+    out = np.zeros((f.size, len(probes)), dtype=complex)
+    cols = [k for k, p in enumerate(names) if p != "0"]
+    out[:, cols] = x
     return out

@@ -59,6 +59,9 @@ if TYPE_CHECKING:  # pragma: no cover
 NUMERIC_DENSE_LIMIT = 600
 # σ_min/σ_max below this (on the equilibrated matrix) counts as singular.
 SINGULAR_RTOL = 1e-13
+# Rescalings of the unknowns by a solution's magnitudes before a matrix whose
+# equilibrated LU has a tiny pivot counts as singular (see _check_numerical).
+SOLUTION_SCALINGS = 4
 # A null-vector component above this fraction of the largest is in its support.
 SUPPORT_RTOL = 1e-6
 # Names listed in one message before "…".
@@ -464,9 +467,28 @@ def _check_numerical(system: "MnaSystem") -> None:
     points = (t * complex(math.cos(1.1), math.sin(1.1)), 3.7 * t * complex(math.cos(0.45), math.sin(0.45)))
     if _lu_regular(Gs + points[0] * Cs):
         return  # the common case: a clean LU at one generic point proves regularity
+    # Row/column equilibration balances the entries, not the unknowns: a cascade of
+    # controlled sources (V(m) = 1e9·V(in), V(out) = 1e9·V(m)) keeps unknowns of 1 V and
+    # 1e18 V, and its equilibrated matrix a pivot of 4e-15 although it is exactly
+    # regular. Scaling each unknown by its size in the solution for a generic right-hand
+    # side (which leaves the rank alone: a singular matrix stays singular) removes that;
+    # repeated, since the first solution is only as good as the scaling it came from
+    # (five stages of 1e6: pivots 7e-27, then 9e-14, 3e-7, 6e-4 relative). A singular
+    # matrix reaches a fixed point at once: its solutions all point along the null
+    # vector, which the scaling makes all ±1, and its pivot stays at rounding level.
+    scaled = []
+    for s in points:
+        a = Gs + s * Cs
+        for _ in range(SOLUTION_SCALINGS):
+            a = _solution_scaled(a)
+            if a is None:
+                break
+            if _lu_regular(a):
+                return
+        scaled.append(a)
     if n <= NUMERIC_DENSE_LIMIT:
-        for s in points:
-            a = (Gs + s * Cs).toarray()
+        for s, a_scaled in zip(points, scaled):
+            a = (a_scaled if a_scaled is not None else Gs + s * Cs).toarray()
             u, sv, vh = np.linalg.svd(a)
             if sv[0] == 0 or sv[-1] > SINGULAR_RTOL * sv[0]:
                 return
@@ -482,6 +504,35 @@ def _check_numerical(system: "MnaSystem") -> None:
     raise TopologyError("the circuit equations are singular at every frequency "
                         f"(the {n}×{n} MNA matrix has no LU factorisation at two generic "
                         "frequencies): part of the circuit is undetermined")
+
+
+def _solution_scaled(a: "sp.spmatrix") -> "sp.csr_matrix | None":
+    """``a`` with column j scaled by ``|x_j|``, x the solution for a fixed generic
+    right-hand side, then rows and columns equilibrated (a few Ruiz sweeps); None when
+    ``a`` has no LU factorisation (singular for certain) or the solution is not finite."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    n = a.shape[0]
+    try:
+        lu = splu(a.tocsc())
+    except RuntimeError:
+        return None
+    rng = np.random.default_rng(20150)  # fixed: the check is deterministic
+    with np.errstate(all="ignore"):
+        x = lu.solve(rng.standard_normal(n) + 1j * rng.standard_normal(n))
+    d = np.abs(x)
+    if not np.all(np.isfinite(d)) or not d.max() > 0:
+        return None
+    d = np.where(d > 0, d, d.max())  # (an unknown exactly 0 keeps the largest scale)
+    out = sp.csr_matrix(a @ sp.diags(d / d.max()))
+    for _ in range(6):
+        r = abs(out).max(axis=1).toarray().ravel()
+        c = abs(out).max(axis=0).toarray().ravel()
+        if not (np.all(r > 0) and np.all(c > 0)):
+            return None
+        out = sp.csr_matrix(sp.diags(1 / np.sqrt(r)) @ out @ sp.diags(1 / np.sqrt(c)))
+    return out
 
 
 def _extremes(circuit) -> tuple[str, object]:

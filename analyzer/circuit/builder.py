@@ -139,8 +139,17 @@ class Circuit:
 
         Also computes each coupling's mutual inductance.
         """
+        pairs: dict[frozenset[str], Coupling] = {}  # inductor pair -> its K
         for e in self._elements.values():
             if isinstance(e, Coupling):
+                pair = frozenset((e.inductor1.lower(), e.inductor2.lower()))
+                first = pairs.setdefault(pair, e)
+                if first is not e:
+                    # two K on one pair would add up (k = 0.9 + 0.9 = 1.8: no physical coupling)
+                    where = f" (at {first.location})" if first.location is not None else ""
+                    raise NetlistError(
+                        f"{e.name}: couples {e.inductor1} and {e.inductor2}, which {first.name}{where} "
+                        "couples already; give one K per pair of inductors", e.location)
                 ls = []
                 for ref in (e.inductor1, e.inductor2):
                     target = self._elements.get(ref.lower())

@@ -39,6 +39,9 @@ from .modes import Mode, make_mode
 
 TWO_PI = 2.0 * math.pi
 
+#: most modes :func:`exact_modes` computes (each costs ~50 dynamic-stiffness counts)
+MAX_EXACT_MODES = 2000
+
 #: the first six roots as printed in docs/theory.md §5
 PRINTED_ROOTS = (4.730040745, 7.853204624, 10.995607838, 14.137165491, 17.278759657, 20.420352246)
 
@@ -372,17 +375,33 @@ def exact_modes(
     if sample_x is None:
         sample_x = np.linspace(0.0, length, 21)
     sample_x = np.asarray(sample_x, dtype=float)
+    if omega_max is not None and not (math.isfinite(omega_max) and omega_max > 0):
+        raise ModelError(f"max_cpm: must be a positive finite number, got {omega_max * 60 / TWO_PI!r}")
+    if n_modes is not None and n_modes > MAX_EXACT_MODES:
+        raise ModelError(f"method exact: {n_modes:,} modes asked for; at most {MAX_EXACT_MODES:,} "
+                         "(MAX_EXACT_MODES)")
     mesh = _Mesh(EI, mu, length, attachments, sample_x)
     if omega_max is not None:
+        # free-free modes below ω: about β·l/π with β = (ω²μ/EI)^(1/4), and each sprung
+        # mass adds at most one; checked before the count, which cannot be evaluated
+        # at every ω (1e300 rad/s overflows)
+        beam_modes = length * math.sqrt(omega_max) * (mu / EI) ** 0.25 / math.pi
+        if beam_modes - len(attachments) - 2 > MAX_EXACT_MODES:
+            shown = f"{beam_modes:,.0f}" if beam_modes < 1e9 else f"{beam_modes:.3g}"
+            raise ModelError(_too_many(f"about {shown}", omega_max))
         count = mesh.count(omega_max) - 2
         n = count if n_modes is None else min(n_modes, count)
+        if n > MAX_EXACT_MODES:
+            raise ModelError(_too_many(f"{n:,}", omega_max))
     else:
         n = int(n_modes)  # type: ignore[arg-type]
     modes: list[Mode] = []
     w0max = max([math.sqrt(a.K / a.mass) for a in attachments], default=0.0)
+    # every bracket at once: root by root, free_free_omegas(r + 1) made n modes cost O(n²) roots
+    beam_omegas = free_free_omegas(EI, mu, length, n + 1) if n > 0 else np.empty(0)
     for r in range(1, n + 1):
         target = r + 2
-        hi = max(float(free_free_omegas(EI, mu, length, r + 1)[-1]), w0max) * 1.5
+        hi = max(float(beam_omegas[r]), w0max) * 1.5
         while mesh.count(hi) < target:
             hi *= 2.0
         w = _bisect(mesh, target, hi)
@@ -392,6 +411,11 @@ def exact_modes(
         sprung = v[2 * mesh.n_nodes:]
         modes.append(make_mode(w, shape, sprung, "exact"))
     return modes
+
+
+def _too_many(count: str, omega_max: float) -> str:
+    return (f"max_cpm {omega_max * 60 / TWO_PI:g}: the exact method would list {count} modes below it; "
+            f"it computes at most {MAX_EXACT_MODES:,} (MAX_EXACT_MODES): give a lower --max-cpm")
 
 
 def exact_model_modes(model, max_cpm: float | None = None, n_modes: int | None = None) -> list[Mode]:

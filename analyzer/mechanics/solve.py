@@ -86,8 +86,9 @@ def solve_modes(model: Model, method: str = "analog", max_cpm: float | None = No
     >>> [round(m.cpm, 2) for m in modes]
     [50.3]
     """
-    if max_cpm is not None and not (isinstance(max_cpm, (int, float)) and max_cpm > 0):
-        raise ModelError(f"max_cpm: must be a positive number, got {max_cpm!r}")
+    if max_cpm is not None and not (isinstance(max_cpm, (int, float)) and math.isfinite(max_cpm)
+                                    and max_cpm > 0):
+        raise ModelError(f"max_cpm: must be a positive finite number, got {max_cpm!r}")
     if method == "lumped":
         return lumped_modes(model.beam, model.sprung_masses, max_cpm=max_cpm)
     if method == "exact":

@@ -147,7 +147,7 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
         # a reciprocal form certifies a regular pencil (independent constraints, a
         # nonsingular mass matrix and massless block): the graph checks suffice
         check(circuit, matrix=not (form is not None and form.certifies_regular))
-    f_lo = max(fmin_hz, LOW_EDGE * fmax_hz)
+    f_lo = fmin_hz if fmin_hz > 0 else LOW_EDGE * fmax_hz  # a given start is the band
     if form is not None:
         result = ResonanceResult([], [], fmin_hz=f_lo, fmax_hz=fmax_hz)
         if form.n == 0:

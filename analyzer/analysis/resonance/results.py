@@ -49,6 +49,22 @@ class Resonance:
     multiplicity: int = 1
     residual: float = 0.0
 
+    def voltage_array(self) -> np.ndarray:
+        """The mode's node voltages as one ``(N,)`` array in ``voltages`` order (float
+        for an undamped mode, complex otherwise), without a Python object per node:
+        what an output of 500,000 nodes × 20 modes needs."""
+        v = self.voltages
+        if isinstance(v, _ArrayMap):
+            row = v._row
+            if isinstance(row, _LazyShape):
+                row = v._row = row.array()
+            row = np.asarray(row)
+            return row.real.copy() if v._real else row.astype(complex)
+        values = list(v.values())
+        if all(isinstance(x, float) for x in values):
+            return np.array(values, dtype=float)
+        return np.array(values, dtype=complex)
+
 
 @dataclass
 class ResonanceResult:

@@ -46,7 +46,12 @@ Dialect (standard SPICE unless marked *ours*):
   then its own ``.param`` lines.
 * ``.include path`` / ``.inc`` (quotes optional) is relative to the including
   file's directory (the working directory for text without a file name);
-  include cycles are errors.
+  include cycles are errors. Each file is read once (by real path) and must be a
+  regular UTF-8 file (:mod:`analyzer.inputs`: size caps, no FIFOs or devices, the
+  ``--restrict-includes`` policy).
+* Bounds: at most :data:`MAX_LINES` logical lines with the includes expanded and
+  :data:`MAX_ELEMENTS` elements with the subcircuits expanded (counted before any
+  is expanded).
 * ``.ac lin|dec|oct N fstart fstop`` becomes ``circuit.ac``; only one per deck.
 * ``.title text`` replaces the title.
 * Ignored silently (ngspice decks carry them, they do not change the circuit):
@@ -61,7 +66,8 @@ element lines), :mod:`.fastpath` (plain lines), :mod:`.parser` (entry points),
 """
 from .lexer import parse_value
 from .parser import parse, parse_file
-from .reader import MAX_NESTING
+from .reader import MAX_LINES, MAX_NESTING
+from .subckt import MAX_ELEMENTS
 from .writer import write
 
-__all__ = ["MAX_NESTING", "parse", "parse_file", "parse_value", "write"]
+__all__ = ["MAX_ELEMENTS", "MAX_LINES", "MAX_NESTING", "parse", "parse_file", "parse_value", "write"]

@@ -3,6 +3,7 @@ subcircuit instances, evaluating parameters and checking every element line."""
 from __future__ import annotations
 
 import re
+from collections import ChainMap
 from typing import Mapping
 
 from ...errors import Location, NetlistError
@@ -353,13 +354,23 @@ class _Builder(_PlainLines):
         for pname in overrides:
             if pname not in declared:
                 raise NetlistError(f"{name}: subckt {sub.name!r} has no parameter {pname!r}", line.loc)
-        env = dict(ctx.env)
+        # The caller's parameters are final once its .param lines ran (expand evaluates
+        # them first), so the child layers its own over them instead of copying them
+        # all (a copy per instance made 50k .param + 50k X lines quadratic: 47 s), and
+        # a body that defines none shares them.
+        assert sub.body is not None
+        parent = ctx.env
+        if sub.has_params is None:
+            sub.has_params = any(l.head == ".param" for l in sub.body.lines)
+        if not sub.defaults and not sub.has_params:
+            env = parent
+        else:
+            env = ChainMap({}, *parent.maps) if isinstance(parent, ChainMap) else ChainMap({}, parent)
         for pname, tok in sub.defaults:
             if pname in overrides:
                 env[pname] = overrides[pname]
             else:
                 env[pname] = self.param_value(tok, _Line("", sub.loc), env, f".subckt {sub.name}: {pname}")
-        assert sub.body is not None
         local = sub.local
         if local is None:
             local = sub.local = frozenset(

@@ -195,3 +195,17 @@ def _lines(text: str) -> list[str]:
     if lines and lines[-1] == "":
         lines.pop()
     return lines
+
+
+def _iter_lines(text: str, chunk: int = 1 << 20):
+    """:func:`_lines`, split a megabyte at a time: a file of millions of short (or
+    comment) lines never becomes one list of them all."""
+    pos, n = 0, len(text)
+    while pos < n:
+        end = text.find("\n", pos + chunk) if pos + chunk < n else -1
+        stop = n if end < 0 else end + 1  # after a "\n": a "\r\n" is never cut in two
+        lines = _NEWLINE_RE.split(text[pos:stop])
+        if lines[-1] == "":
+            lines.pop()
+        yield from lines
+        pos = stop

@@ -3,21 +3,25 @@ from __future__ import annotations
 
 import gc
 import os
-from pathlib import Path
 
-from ...errors import Location, NetlistError
+from ...errors import NetlistError
+from ...inputs import InputError, InputReader
 from ..builder import Circuit
 from .flatten import _Builder
-from .reader import _Reader
+from .reader import MAX_LINES, _Reader
 from .scope import _Ctx
-from .subckt import _collect
+from .subckt import MAX_ELEMENTS, _collect, check_element_budget
 
 
-def parse(text: str, filename: str | None = None) -> Circuit:
+def parse(text: str, filename: str | None = None, *, inputs: InputReader | None = None,
+          max_elements: int = MAX_ELEMENTS, max_lines: int = MAX_LINES) -> Circuit:
     """Parse netlist ``text`` into a flat :class:`Circuit`.
 
     ``filename`` is used in error locations and as the base directory for
-    ``.include``. Raises :class:`NetlistError` with ``Location(file, line)``.
+    ``.include``. ``inputs`` reads the included files (its path policy, size caps and
+    cache; its ``files`` then list them); ``max_elements`` bounds the flattened circuit
+    (checked before any subcircuit is expanded) and ``max_lines`` the logical lines with
+    includes expanded. Raises :class:`NetlistError` with ``Location(file, line)``.
     """
     # The parse allocates a few objects per line and keeps nearly all of them: the
     # cyclic garbage collector would only rescan them again and again (about a
@@ -28,10 +32,11 @@ def parse(text: str, filename: str | None = None) -> Circuit:
     if paused:
         gc.disable()
     try:
-        reader = _Reader()
+        reader = _Reader(inputs, max_lines)
         stack = (os.path.realpath(filename),) if filename else ()
         title = reader.read(text, filename, has_title=True, stack=stack)
         top, _ = _collect(reader.lines, 0, None, None)
+        check_element_budget(top, max_elements)
         circuit = Circuit(title)
         builder = _Builder(circuit)
         builder.expand(_Ctx(top, "", {}, {}))
@@ -42,13 +47,16 @@ def parse(text: str, filename: str | None = None) -> Circuit:
     return circuit
 
 
-def parse_file(path: str | os.PathLike[str]) -> Circuit:
-    """Read and parse a netlist file (UTF-8)."""
+def parse_file(path: str | os.PathLike[str], *, inputs: InputReader | None = None,
+               max_elements: int = MAX_ELEMENTS) -> Circuit:
+    """Read and parse a netlist file: UTF-8 (UTF-16/32 and binary files are refused
+    naming what they are), a regular file of at most
+    :data:`~analyzer.inputs.MAX_INPUT_BYTES`. ``inputs``: see :func:`parse`; the file
+    named here is read through it too, outside its path policy."""
     name = os.fspath(path)
+    inputs = inputs if inputs is not None else InputReader()
     try:
-        text = Path(name).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise NetlistError(f"cannot read netlist: {exc.strerror or exc}", Location(name)) from None
-    except UnicodeDecodeError as exc:
-        raise NetlistError(f"netlist is not UTF-8 text: {exc}", Location(name)) from None
-    return parse(text, filename=name)
+        text = inputs.read(name, what="netlist", confine=False).text
+    except InputError as exc:
+        raise NetlistError(exc.message, exc.location) from None
+    return parse(text, filename=name, inputs=inputs, max_elements=max_elements)

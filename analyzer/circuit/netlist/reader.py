@@ -3,23 +3,35 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 from ...errors import Location, NetlistError
-from .lexer import _RESERVED_RE, _SPECIAL_RE, _Line, _lines, _strip_comment, _tokenize
+from ...inputs import InputError, InputReader, quote
+from .lexer import _RESERVED_RE, _SPECIAL_RE, _iter_lines, _Line, _strip_comment, _tokenize
 
 #: deepest nesting of ``.include`` files, of ``.subckt`` definitions and of
 #: subcircuit instances (``X`` inside ``X``): far beyond any real deck, and an
 #: error message rather than Python's recursion limit
 MAX_NESTING = 50
+#: most logical lines (comments dropped, continuations joined) after expanding
+#: ``.include``; a file included again costs its lines again, though it is read once.
+#: The parse keeps about 400 bytes per line.
+MAX_LINES = 5_000_000
 
 
 class _Reader:
     """Reads files into logical lines, expanding ``.include`` and dropping
     comments and ``.control`` blocks."""
 
-    def __init__(self) -> None:
+    def __init__(self, inputs: InputReader | None = None, max_lines: int = MAX_LINES) -> None:
         self.lines: list[_Line] = []
+        #: reads the included files: regular files only, size caps, the path policy
+        #: (``--restrict-includes``); its ``files`` list every file read
+        self.inputs = inputs if inputs is not None else InputReader()
+        self.max_lines = max_lines
+        #: real path -> the logical lines of that file, its own includes expanded: an
+        #: include "diamond" (each file including the next twice) reads each file once
+        #: and costs only the lines it adds
+        self.cache: dict[str, list[_Line]] = {}
 
     def read(self, text: str, filename: str | None, *, has_title: bool,
              stack: tuple[str, ...]) -> str:
@@ -28,7 +40,7 @@ class _Reader:
         current_no = 0  # ... and its first physical line
         control: Location | None = None  # inside .control, started here
 
-        for lineno, raw in enumerate(_lines(text), start=1):
+        for lineno, raw in enumerate(_iter_lines(text), start=1):
             if has_title and lineno == 1:
                 title = raw.strip()
                 continue
@@ -69,6 +81,9 @@ class _Reader:
         return title
 
     def _logical(self, text: str, loc: Location, filename: str | None, stack: tuple[str, ...]) -> None:
+        if len(self.lines) >= self.max_lines:
+            raise NetlistError(f"the netlist has more than {self.max_lines:,} lines (with its included "
+                               "files); the limit is MAX_LINES", loc)
         if text[0] == ".":
             words = text.split(None, 1)
             if words[0].lower() in (".include", ".inc"):  # before tokenizing: paths are raw text
@@ -107,10 +122,20 @@ class _Reader:
         if key in stack:
             chain = " -> ".join([*(os.path.basename(s) for s in stack), os.path.basename(key)])
             raise NetlistError(f".include cycle: {chain}", line.loc)
+        cached = self.cache.get(key)
+        if cached is not None:
+            if len(self.lines) + len(cached) > self.max_lines:
+                raise NetlistError(f".include {quote(arg)}: the netlist has more than {self.max_lines:,} "
+                                   "lines with its included files (a file included many times?); "
+                                   "the limit is MAX_LINES", line.loc)
+            self.lines.extend(cached)
+            return
+        # a regular file of at most MAX_INPUT_BYTES, read without blocking (no FIFO,
+        # no /dev/zero), within the command's path policy (--restrict-includes)
         try:
-            text = Path(shown).read_text(encoding="utf-8-sig")
-        except OSError as exc:
-            raise NetlistError(f".include: cannot read {shown!r}: {exc.strerror or exc}", line.loc) from None
-        except UnicodeDecodeError as exc:
-            raise NetlistError(f".include: {shown!r} is not UTF-8 text: {exc}", line.loc) from None
+            text = self.inputs.read(shown, what=f".include {quote(arg)}", location=line.loc).text
+        except InputError as exc:
+            raise NetlistError(exc.message, exc.location) from None
+        start = len(self.lines)
         self.read(text, shown, has_title=False, stack=stack + (key,))
+        self.cache[key] = self.lines[start:]

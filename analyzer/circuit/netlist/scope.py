@@ -3,6 +3,7 @@ port map and parameters, and the names a netlist may use."""
 from __future__ import annotations
 
 import re
+from collections import ChainMap
 from dataclasses import dataclass
 
 from ...errors import NetlistError
@@ -27,7 +28,7 @@ class _Ctx:
     block: _Block
     path: str  # instance path ("X1.X2"), "" at the top level
     ports: dict[str, str]  # local port node -> caller's node
-    env: dict[str, float]
+    env: dict[str, float] | ChainMap[str, float]  # a child's own layered over its caller's
     stack: tuple[_Subckt, ...] = ()
     local: frozenset[str] = frozenset()  # lower-case element names of this body
 

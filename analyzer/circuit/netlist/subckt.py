@@ -11,6 +11,10 @@ from ..expr import RESERVED_NAMES
 from .lexer import _Line, _Tok
 from .reader import MAX_NESTING
 
+#: most elements a netlist may flatten to (subcircuit instances expanded); checked
+#: before expanding, from the count of each definition's elements and instances
+MAX_ELEMENTS = 5_000_000
+
 
 @dataclass(eq=False)
 class _Block:
@@ -38,6 +42,7 @@ class _Subckt:
     loc: Location
     body: _Block | None = None
     local: frozenset[str] | None = None  # lower-case element names of body (cached)
+    has_params: bool | None = None  # the body has .param lines (cached)
 
 
 def _collect(lines: list[_Line], i: int, parent: _Block | None,
@@ -71,6 +76,66 @@ def _collect(lines: list[_Line], i: int, parent: _Block | None,
     if opener is not None:
         raise NetlistError(f".subckt {opener.name}: missing .ends", opener.loc)
     return block, i
+
+
+def _instance_target(line: _Line, block: _Block) -> "_Subckt | None":
+    """The subcircuit an ``X`` line instantiates, None if the line is malformed (the
+    expansion then reports it)."""
+    # (the same split as elem_X: "X1 a b sub params:" names sub, not "params:")
+    try:
+        pos, _ = _split_params(line, line.toks[1:], line.toks[0].text)
+    except NetlistError:
+        return None
+    return block.lookup(pos[-1].text.lower()) if pos else None
+
+
+def _flat_size(block: _Block, chain: tuple[_Subckt, ...], sizes: dict[int, int]) -> int:
+    """Elements ``block`` flattens to: its element lines plus, for every instance, the
+    size of its subcircuit, memoised per definition in ``sizes`` (which subcircuit an
+    ``X`` names does not depend on parameters, so the count is exact; it is integer
+    arithmetic over the definitions, however large the result). Recursive and too-deep
+    instances count 0 here: the expansion reports them."""
+    total = 0
+    for line in block.lines:
+        lead = line.head[:1]  # ("" for a line led by an empty {} expression)
+        if lead == ".":
+            continue
+        if lead != "x":
+            total += 1
+            continue
+        sub = _instance_target(line, block)
+        if sub is None or sub in chain or len(chain) >= MAX_NESTING:
+            continue
+        n = sizes.get(id(sub))
+        if n is None:
+            assert sub.body is not None
+            n = sizes[id(sub)] = _flat_size(sub.body, chain + (sub,), sizes)
+        total += n
+    return total
+
+
+def check_element_budget(top: _Block, limit: int = MAX_ELEMENTS) -> None:
+    """Refuse, before expanding anything, a netlist that flattens to more than ``limit``
+    elements (10 instances per level, 8 levels: 10**8 elements from 100 lines), naming
+    the top-level instance that contributes most."""
+    sizes: dict[int, int] = {}
+    total = _flat_size(top, (), sizes)
+    if total <= limit:
+        return
+    worst, worst_n = None, -1
+    for line in top.lines:
+        if line.head[:1] == "x":
+            sub = _instance_target(line, top)
+            n = sizes.get(id(sub), 0) if sub is not None else 0
+            if n > worst_n:
+                worst, worst_n = (line, sub), n
+    message = (f"the netlist flattens to {total:,} elements with its subcircuit instances "
+               f"expanded; at most {limit:,} are allowed (MAX_ELEMENTS)")
+    if worst is None or worst[1] is None:
+        raise NetlistError(message)
+    line, sub = worst
+    raise NetlistError(f"{line.toks[0].text}: subckt {sub.name!r} flattens to {worst_n:,} elements, "
+                       + message.replace("the netlist", "and the netlist", 1), line.loc)
 
 
 def _split_params(line: _Line, toks: list[_Tok], what: str) -> tuple[list[_Tok], list[tuple[str, _Tok]]]:

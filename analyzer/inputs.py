@@ -26,14 +26,15 @@ located at the including line when there is one, else at the file itself.
 from __future__ import annotations
 
 import os
+import reprlib
 import stat
 from dataclasses import dataclass
 from typing import Iterator
 
-from analyzer.errors import AnalyzerError, Location
+from .errors import AnalyzerError, Location
 
 __all__ = ["MAX_INPUT_BYTES", "MAX_READS", "MAX_TOTAL_BYTES", "QUOTE_LIMIT", "InputError",
-           "InputFile", "InputReader", "PathPolicy", "decode_text", "quote"]
+           "InputFile", "InputReader", "PathPolicy", "brief", "decode_text", "file_kind", "quote"]
 
 #: largest input file read, bytes (a netlist of 5 million element lines is ~150 MB)
 MAX_INPUT_BYTES = 256 * 2**20
@@ -76,7 +77,22 @@ def quote(text: str, limit: int = QUOTE_LIMIT) -> str:
     return f"{body} ({len(text):,} characters)" if cut else body
 
 
-def _kind(mode: int) -> str:
+_REPR = reprlib.Repr()
+_REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxdict, _REPR.maxlevel = 30, 30, 6, 4, 2
+
+
+def brief(value: object) -> str:
+    """A value read from an input file (a TOML string, list, table ...) for a message:
+    a string as :func:`quote` shows it, anything else as a ``repr`` of at most about
+    :data:`QUOTE_LIMIT` characters (long lists and strings inside it cut)."""
+    if isinstance(value, str):
+        return quote(value)
+    text = _REPR.repr(value)
+    return text if len(text) <= QUOTE_LIMIT else text[: QUOTE_LIMIT - 1] + "…"
+
+
+def file_kind(mode: int) -> str:
+    """What a ``stat`` mode that is not a regular file is, for a message."""
     if stat.S_ISDIR(mode):
         return "a directory"
     if stat.S_ISFIFO(mode):
@@ -281,12 +297,15 @@ class InputReader:
     def _read_bytes(self, shown: str, what: str, where: Location, confined_real: str | None):
         # "deck.cir: netlist is a FIFO ..." / "deck.cir:3: .include 'f': is a FIFO ..."
         lead = f"{what}: " if where.file != shown else (f"{what} " if what else "")
+        # "deck.cir: cannot read netlist: ..." / "deck.cir:3: .include 'f': cannot read: ..."
+        unreadable = f"{what}: cannot read" if where.file != shown else (
+            f"cannot read {what}" if what else "cannot read")
         try:
             st = os.stat(shown)
         except OSError as exc:
-            raise InputError(f"{lead}cannot read: {exc.strerror or exc}", where) from None
+            raise InputError(f"{unreadable}: {exc.strerror or exc}", where) from None
         if not stat.S_ISREG(st.st_mode):
-            raise InputError(f"{lead}is {_kind(st.st_mode)}, not a regular file; "
+            raise InputError(f"{lead}is {file_kind(st.st_mode)}, not a regular file; "
                              "analyzer reads only regular files", where)
         if st.st_size > self.limit:
             raise InputError(f"{lead}is {_size(st.st_size)}, more than the "
@@ -294,11 +313,11 @@ class InputReader:
         try:
             fd = os.open(shown, _O_FLAGS)
         except OSError as exc:
-            raise InputError(f"{lead}cannot read: {exc.strerror or exc}", where) from None
+            raise InputError(f"{unreadable}: {exc.strerror or exc}", where) from None
         try:
             st = os.fstat(fd)  # what was opened, which may not be what was stat-ed
             if not stat.S_ISREG(st.st_mode):
-                raise InputError(f"{lead}is {_kind(st.st_mode)}, not a regular file; "
+                raise InputError(f"{lead}is {file_kind(st.st_mode)}, not a regular file; "
                                  "analyzer reads only regular files", where)
             if confined_real is not None:
                 self._check_opened(fd, st, shown, what, where)
@@ -310,7 +329,7 @@ class InputReader:
                 except BlockingIOError:  # pragma: no cover - regular files never block
                     continue
                 except OSError as exc:
-                    raise InputError(f"{lead}cannot read: {exc.strerror or exc}",
+                    raise InputError(f"{unreadable}: {exc.strerror or exc}",
                                      where) from None
                 if not chunk:
                     break
