@@ -119,8 +119,10 @@ def test_bad_ac_line_is_located(tmp_path, capsys, ac, fragment):
     (["--start", "0", "--spacing", "oct"], "positive start frequency"),
 ])
 def test_bad_sweep_options(tmp_path, capsys, opts, fragment):
-    msg = fails(capsys, ["sweep", ROOT / "netlists" / "rlc_series.cir", *opts])
-    assert msg.startswith("sweep ") and fragment in msg
+    deck_path = ROOT / "netlists" / "rlc_series.cir"
+    msg = fails(capsys, ["sweep", deck_path, *opts])
+    # (issue 15: every message names the user's file; this one began "sweep ...")
+    assert msg.startswith(f"{deck_path}: sweep ") and fragment in msg
 
 
 def test_resonance_band_above_the_limit(capsys):

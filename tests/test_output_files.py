@@ -1,4 +1,4 @@
-"""The one output writer (newmods/outputs.py, to become analyzer/output/files.py).
+"""The one output writer (analyzer/output/files.py, on analyzer/output/atomic.py).
 
 One test per "Data loss" case of issue 15, plus the contract around them: a failing
 render or write leaves every target byte-identical and no temporary file behind,
@@ -23,8 +23,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from newmods import outputs as files  # noqa: E402
-from newmods.outputs import MANIFEST, OutputError, Outputs  # noqa: E402
+from analyzer.output import files  # noqa: E402
+from analyzer.output.files import MANIFEST, OutputError, Outputs  # noqa: E402
 
 
 def snapshot(folder: Path) -> dict[str, tuple[bytes | str, int]]:
@@ -339,7 +339,7 @@ def test_two_options_naming_one_file(tmp_path):
 STDOUT_SCRIPT = textwrap.dedent("""
     import sys
     sys.path.insert(0, {root!r})
-    from newmods.outputs import Outputs, OutputError
+    from analyzer.output.files import Outputs, OutputError
     out = Outputs()
     out.file("-", "x" * {size})
     if {with_file}:
@@ -396,11 +396,11 @@ def test_a_closed_pipe_is_a_quiet_end_and_files_are_still_written(tmp_path):
 KILL_SCRIPT = textwrap.dedent("""
     import os, signal, sys, time
     sys.path.insert(0, {root!r})
-    from newmods import outputs
+    from analyzer.output import atomic, files as outputs
     def stall(fd):  # the first fsync: the temporary file is written, nothing renamed
         print("ready", flush=True)
         time.sleep(120)
-    outputs._fsync = stall
+    atomic._fsync = stall
     {handler}
     out = outputs.Outputs()
     out.file({a!r}, "new a\\n")
@@ -638,7 +638,7 @@ def test_a_streamed_stdout_is_spooled_and_complete(tmp_path):
     script = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(ROOT)!r})
-        from newmods.outputs import Outputs
+        from analyzer.output.files import Outputs
         out = Outputs()
         out.file("-", (f"line {{k}} é\\n" for k in range(200_000)))
         out.commit()
@@ -653,7 +653,7 @@ def test_a_failing_streamed_stdout_writes_nothing(tmp_path):
     script = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(ROOT)!r})
-        from newmods.outputs import Outputs
+        from analyzer.output.files import Outputs
         def chunks():
             yield "partial"
             raise RuntimeError("render failed")

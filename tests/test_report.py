@@ -1,6 +1,7 @@
 """The HTML report: complete, offline, all-or-nothing, and its tables hold the right numbers."""
 from __future__ import annotations
 
+import json
 import math
 import re
 import struct
@@ -13,6 +14,7 @@ import scipy.linalg as sla
 
 from analyzer.cli import main
 from analyzer.mechanics.exact import free_free_omegas
+from analyzer.output.files import MANIFEST
 from analyzer.mechanics.model import read_station_table
 from analyzer.mechanics.modelfile import load_model
 from analyzer.mechanics.published import (
@@ -138,7 +140,10 @@ def test_report_folder_is_self_contained(report):
         data = (out / src).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n"
         assert struct.unpack(">I", data[16:20])[0] >= 1000
-    assert sorted(p.name for p in out.iterdir()) == sorted(page.images + ["index.html"])
+    # and the manifest naming exactly those files (issue 15: a report owns what it wrote)
+    assert sorted(p.name for p in out.iterdir()) == sorted(page.images + ["index.html", MANIFEST])
+    doc = json.loads((out / MANIFEST).read_text())
+    assert doc["analyzer-manifest"]["files"] == sorted(page.images + ["index.html"])
 
 
 def test_modes_table_uniform_numbers(report):

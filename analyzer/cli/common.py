@@ -1,9 +1,10 @@
-"""What every command shares: the CLI's own error, argument types, loading a netlist with
-its checks, and the rule that no output may overwrite an input."""
+"""What every command shares: the CLI's own error, argument types, and :class:`CommandIO`
+(a command's inputs read through the input guards, its outputs staged and committed
+together, no output ever an input)."""
 from __future__ import annotations
 
 import argparse
-import os
+import math
 from pathlib import Path
 from typing import Sequence
 
@@ -21,25 +22,99 @@ def check_output_suffix(path: str | None, allowed: Sequence[str], option: str) -
         raise CliError(f"{option} {path}: the file name must end in {' or '.join(allowed)}")
 
 
-def parse_nonempty(path: str):
-    from ..errors import Location
-    from ..circuit.netlist import parse_file
+class CommandIO:
+    """The files of one command: every output staged on one
+    :class:`~analyzer.output.files.Outputs` (checked now, written together by
+    :meth:`commit`), every input read through an :class:`~analyzer.inputs.InputReader`
+    and protected from being an output.
 
-    circuit = parse_file(path)
-    if len(circuit) == 0:  # an empty file, a title only, or everything commented out
-        raise CliError("the netlist has no elements", Location(path))
-    return circuit
+    ``args.restrict_includes`` (``--restrict-includes``) confines what a netlist or
+    model file reads besides itself (``.include``, a model's ``table``) to its folder tree.
+    """
+
+    def __init__(self, args, inputs: Sequence[str] = (), *, folder=None):
+        from ..output.files import Outputs
+
+        self.args = args
+        self.outputs = Outputs(inputs)
+        self._texts: dict[str, str] = {}
+        output = getattr(args, "output", None)
+        if folder is not None:  # -o names a folder (a report): ``folder`` adopts old ones
+            self.main = None
+            self.folder = self.outputs.folder(output, option="-o", adopt=folder)
+        else:
+            self.folder = None
+            self.main = self.outputs.file(output if output else "-", option="-o")
+        plot = getattr(args, "plot", None)
+        self.plot = self.outputs.file(plot, option="--plot") if plot else None
+
+    def reader(self, path: str):
+        """An input reader for the file ``path`` and what it reads (its policy: the
+        folder tree of ``path`` under ``--restrict-includes``)."""
+        from ..inputs import InputReader, PathPolicy
+
+        if getattr(self.args, "restrict_includes", False):
+            return InputReader(PathPolicy.confined(path))
+        return InputReader()
+
+    def protect(self, reader) -> None:
+        """Every file ``reader`` read (a netlist and its includes, a model and its table)
+        is an input: no output of this command may be it."""
+        for f in reader.files:
+            self.outputs.protect(f.path)
+
+    def netlist(self, path: str):
+        """The netlist at ``path``, parsed (not empty), its files protected."""
+        from ..errors import Location
+        from ..circuit.netlist import parse_file
+
+        reader = self.reader(path)
+        try:
+            circuit = parse_file(path, inputs=reader)
+        finally:
+            self.protect(reader)  # (an output is refused even when the parse fails)
+        if len(circuit) == 0:  # an empty file, a title only, or everything commented out
+            raise CliError("the netlist has no elements", Location(path))
+        return circuit
+
+    def model(self, path: str):
+        """The model file at ``path``, loaded, its files (TOML and CSV table) protected."""
+        from ..mechanics.modelfile import load_model
+
+        reader = self.reader(path)
+        try:
+            model = load_model(path, inputs=reader)
+        finally:
+            self.protect(reader)
+        self._texts[path] = reader.read(path, confine=False).text  # (cached: not read again)
+        return model
+
+    def text(self, path: str) -> str:
+        """The text of the model file at ``path``, as :meth:`model` read it."""
+        return self._texts[path]
+
+    def commit(self, main=None, plot=None, files=None) -> None:
+        """Write every output at once: ``main`` (``-o`` or stdout), ``plot`` (bytes, text,
+        chunks, or a callable rendering them) and ``files`` (name -> content, into the
+        ``-o`` folder); nothing if any fails."""
+        if self.main is not None:
+            self.main.set(main if main is not None else b"")
+        if self.plot is not None:
+            self.plot.set(plot)
+        for name, content in (files or {}).items():
+            self.folder.add(name, content)
+        self.outputs.commit()
 
 
-def load_circuit(path: str):
+def load_circuit(io: CommandIO, path: str):
     from ..analysis.topology import check
 
-    circuit = parse_nonempty(path)
+    circuit = io.netlist(path)
     check(circuit)
     return circuit
 
 
-def load_solvable(path: str):
+def load_solvable(io: CommandIO, path: str):
     """Parse and check a netlist; returns ``(circuit, reciprocal form or None)``.
 
     A lossless reciprocal circuit whose real symmetric form builds with triangular
@@ -50,7 +125,7 @@ def load_solvable(path: str):
     """
     from ..analysis.topology import check
 
-    circuit = parse_nonempty(path)
+    circuit = io.netlist(path)
     check(circuit, matrix=False)
     form = None
     if circuit.is_lossless():
@@ -94,27 +169,21 @@ def frequency(text: str) -> float:
     return value
 
 
-def _same_file(a: str, b: str) -> bool:
+def positive_cpm(text: str) -> float:
+    """A frequency in cycles per minute: a finite number > 0 (inf, nan, 0 refused)."""
     try:
-        return os.path.samefile(a, b)
-    except OSError:  # one of them does not exist (yet)
-        return os.path.realpath(a) == os.path.realpath(b)
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number of cpm: {text!r}")
+    return value
 
 
-def check_outputs(args) -> None:
-    """No output may overwrite an input (``export-spice deck.cir -o deck.cir``) or
-    another output."""
-    inputs = [getattr(args, a) for a in ("netlist", "model", "compare") if getattr(args, a, None)]
-    inputs += list(getattr(args, "models", None) or [])
-    outputs = [(o, getattr(args, a)) for a, o in (("output", "-o"), ("plot", "--plot"))
-               if getattr(args, a, None)]
-    for option, path in outputs:
-        for source in inputs:
-            if _same_file(path, source):
-                raise CliError(f"{option} {path}: is the input file {source}; "
-                               "choose another output name")
-    if len(outputs) == 2 and _same_file(outputs[0][1], outputs[1][1]):
-        raise CliError(f"-o and --plot name the same file {outputs[0][1]}")
+def add_restrict_includes(parser, what: str) -> None:
+    parser.add_argument("--restrict-includes", action="store_true",
+                        help=f"read {what} only from the input file's folder tree (for decks "
+                             "you did not write); anything else is refused by its path")
 
 
 def located(exc: AnalyzerError, args) -> str:

@@ -2,8 +2,10 @@
 
 This is the only place where exceptions become messages. Library errors
 (:class:`~analyzer.errors.AnalyzerError`) print as ``FILE:LINE: what is wrong`` on
-stderr with exit status 2. Outputs are written atomically, only after every
-computation has succeeded, so a failed run leaves nothing half-written.
+stderr with exit status 2; so do an operating-system error and running out of memory,
+naming the command's input file. Every command writes its outputs through one
+:class:`~analyzer.output.files.Outputs` (:class:`.common.CommandIO`): all of them, only
+after every computation succeeded, or none.
 
 Heavy modules (numpy, scipy, networkx, matplotlib) are imported inside the
 command functions so that ``analyzer --help`` and error paths start fast.
@@ -17,7 +19,7 @@ from typing import Callable, Sequence
 
 from ..errors import AnalyzerError
 from . import model_commands, netlist_commands
-from .common import EXIT_USAGE, check_outputs, located
+from .common import EXIT_USAGE, located
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,7 +42,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     func: Callable = args.func
     try:
-        check_outputs(args)
         with warnings.catch_warnings():
             # numpy's floating-point RuntimeWarnings are not messages for a user: the
             # library checks its results and reports what matters in its own words
@@ -49,16 +50,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     except AnalyzerError as exc:
         print(located(exc, args), file=sys.stderr)
         return EXIT_USAGE
-    except OSError as exc:
-        name = exc.filename if exc.filename is not None else ""
-        print(f"{name}: {exc.strerror or exc}" if name else str(exc), file=sys.stderr)
-        return EXIT_USAGE
-    except BrokenPipeError:  # e.g. `analyzer sweep deck.cir | head`
+    except BrokenPipeError:  # e.g. `analyzer sweep deck.cir | head` (stdout itself is checked)
         sys.stderr.close()
         return 0
+    except OSError as exc:  # (the outputs and inputs have their own messages: this is a last resort)
+        name = exc.filename if exc.filename is not None else _source(args)
+        print(f"{name}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+    except MemoryError:
+        # (a numpy allocation names its size; Python's own MemoryError says nothing)
+        print(f"{_source(args)}: out of memory: this input needs more memory than the process may use",
+              file=sys.stderr)
+        return EXIT_USAGE
     return 0
+
+
+def _source(args) -> str:
+    """The command's input file (for a message that has no place of its own)."""
+    models = getattr(args, "models", None)
+    return (getattr(args, "model", None) or getattr(args, "netlist", None)
+            or (models[0] if models else None) or args.command)
 
 
 def run() -> int:

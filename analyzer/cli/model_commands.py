@@ -5,36 +5,38 @@ import json
 import sys
 from pathlib import Path
 
-from ..output.files import emit, png_bytes, save_figure
 from ..output.formats import json_safe
-from .common import CliError, check_output_suffix, point_count, positive_int
+from .common import (
+    CliError, CommandIO, add_restrict_includes, check_output_suffix, point_count, positive_cpm,
+    positive_int,
+)
 
 
 def cmd_build(args) -> None:
     from ..mechanics.compile import compile_model
-    from ..mechanics.modelfile import load_model
     from ..circuit.netlist import write
 
     from ..circuit.frequencies import AcSpec
     from ..mechanics.solve import analog_band_hz
 
-    model = load_model(args.model)
+    io = CommandIO(args, [args.model])
+    model = io.model(args.model)
     # the .ac line spans the model's elastic modes, so the netlist sweeps as it is
     fmin, fmax = analog_band_hz(model)
     compiled = compile_model(model, ac=AcSpec("lin", args.points, fmin, fmax))
-    emit(write(compiled.circuit), args.output)
+    io.commit(write(compiled.circuit))
 
 
 def cmd_modes(args) -> None:
-    from ..mechanics.modelfile import load_model
     from ..mechanics.solve import solve_modes
 
     check_output_suffix(args.plot, (".png",), "--plot")
     if args.compare and not args.plot:
         raise CliError("--compare: overlays a second model on the --plot figure; give --plot FILE.png")
-    model = load_model(args.model)
+    io = CommandIO(args, [args.model] + ([args.compare] if args.compare else []))
+    model = io.model(args.model)
     modes = solve_modes(model, method=args.method, max_cpm=args.max_cpm)
-    png = _modes_png(args, model, modes) if args.plot else None
+    png = _modes_png(args, model, modes, io) if args.plot else None
     if args.json:
         doc = {"title": model.title, "method": args.method, "modes": [
             {"frequency_cpm": m.cpm, "frequency_hz": m.hz, "omega_rad_s": m.omega,
@@ -48,12 +50,10 @@ def cmd_modes(args) -> None:
         for i, m in enumerate(modes, 1):
             lines.append(f"{i:>4}  {m.cpm:12.4f}  {m.hz:10.5f}  {m.nodes:>5}")
         text = "\n".join(lines) + "\n"
-    emit(text, args.output)
-    if png is not None:
-        save_figure(png, args.plot)
+    io.commit(text, png)
 
 
-def _modes_png(args, model, modes) -> bytes:
+def _modes_png(args, model, modes, io: CommandIO) -> bytes:
     """The mode-shape figure of ``cmd_modes`` (first ``--plot-modes`` modes), as PNG bytes.
 
     ``--compare``: the second model is solved by the same method up to 1.3 × the
@@ -61,7 +61,6 @@ def _modes_png(args, model, modes) -> bytes:
     (:func:`analyzer.mechanics.shapes.match_modes`).
     """
     from ..output import plots
-    from ..mechanics.modelfile import load_model
     from ..mechanics.shapes import match_modes
     from ..mechanics.solve import solve_modes
 
@@ -73,7 +72,7 @@ def _modes_png(args, model, modes) -> bytes:
     compare_label = ""
     compare_stations: list[int] = []
     if args.compare:
-        other = load_model(args.compare)
+        other = io.model(args.compare)
         if other.beam.sections != model.beam.sections:
             raise CliError(f"--compare {args.compare}: has {other.beam.sections} sections, "
                            f"{args.model} has {model.beam.sections}; the shapes cannot be overlaid")
@@ -87,7 +86,7 @@ def _modes_png(args, model, modes) -> bytes:
         label=f"{Path(args.model).stem} ({args.method})",
         sprung_stations=[s.station for s in model.sprung_masses],
         compare=compare, compare_label=compare_label, compare_sprung_stations=compare_stations)
-    return png_bytes(fig)
+    return plots.png_bytes(fig)
 
 
 def _check_station(args, model) -> int:
@@ -98,11 +97,11 @@ def _check_station(args, model) -> int:
 
 
 def cmd_response(args) -> None:
-    from ..mechanics.modelfile import load_model
     from ..mechanics.receptance import response_curves
 
     check_output_suffix(args.plot, (".png",), "--plot")
-    model = load_model(args.model)
+    io = CommandIO(args, [args.model])
+    model = io.model(args.model)
     station = _check_station(args, model)
     if args.max_cpm is not None and not args.max_cpm > 0:
         raise CliError(f"--max-cpm {args.max_cpm:g}: must be positive")
@@ -121,12 +120,10 @@ def cmd_response(args) -> None:
     if args.plot:
         from ..output import plots
 
-        png = png_bytes(plots.response_figure(
+        png = plots.png_bytes(plots.response_figure(
             curves, title=f"{model.title}: point receptance at station {station}"))
     text = _response_json(args, model, curves) if args.json else _response_text(args, model, curves)
-    emit(text, args.output)
-    if png is not None:
-        save_figure(png, args.plot)
+    io.commit(text, png)
 
 
 def _response_json(args, model, curves) -> str:
@@ -180,12 +177,14 @@ def _response_text(args, model, curves) -> str:
 
 
 def cmd_report(args) -> None:
-    from ..output.report import build_report
+    from ..output.report import adopt_legacy_report, report_files
 
     def progress(message: str) -> None:
         print(f"report: {message}", file=sys.stderr, flush=True)
 
-    build_report([Path(p) for p in args.models], Path(args.output), n_modes=args.modes, progress=progress)
+    io = CommandIO(args, args.models, folder=adopt_legacy_report)
+    loaded = [(Path(p), io.model(p), io.text(p)) for p in args.models]  # every input before any work
+    io.commit(files=report_files(loaded, n_modes=args.modes, progress=progress))
     progress(f"wrote {Path(args.output) / 'index.html'}")
 
 
@@ -196,12 +195,14 @@ def add_parsers(sub) -> None:
     b.add_argument("-o", "--output", metavar="NETLIST", help="default: stdout")
     b.add_argument("--points", type=point_count, default=2000,
                    help="points of the netlist's .ac lin line (default 2000)")
+    add_restrict_includes(b, "a table = CSV")
     b.set_defaults(func=cmd_build)
 
     m = sub.add_parser("modes", help="natural frequencies (cpm) and mode shapes of a model")
     m.add_argument("model")
     m.add_argument("--method", choices=("analog", "lumped", "exact"), default="analog")
-    m.add_argument("--max-cpm", type=float, default=None, help="highest frequency to list, cpm")
+    m.add_argument("--max-cpm", type=positive_cpm, default=None,
+                   help="highest frequency to list, cpm (method exact: at most 2,000 modes below it)")
     m.add_argument("--json", action="store_true")
     m.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
     m.add_argument("--plot", metavar="FILE.png", help="mode-shape figure, one panel per mode")
@@ -209,18 +210,20 @@ def add_parsers(sub) -> None:
                    help="draw the first K modes listed (default 8)")
     m.add_argument("--compare", metavar="OTHER.toml",
                    help="overlay a second model's modes on --plot, paired by shape (MAC)")
+    add_restrict_includes(m, "a table = CSV")
     m.set_defaults(func=cmd_modes)
 
     q = sub.add_parser("response", help="point receptance of the bare beam at a station (from the analog), "
                                         "sprung-mass receptances and their intersections")
     q.add_argument("model")
     q.add_argument("--station", type=int, required=True, metavar="N", help="station driven, 0..N")
-    q.add_argument("--max-cpm", type=float, default=None,
+    q.add_argument("--max-cpm", type=positive_cpm, default=None,
                    help="top of the frequency axis, cpm (default: past the 6th bare-beam mode and every f0)")
     q.add_argument("--points", type=point_count, default=2000, help="frequency points (default 2000)")
     q.add_argument("--json", action="store_true", help="JSON output: curves and intersections")
     q.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
     q.add_argument("--plot", metavar="FILE.png", help="receptance and effective-mass figure")
+    add_restrict_includes(q, "a table = CSV")
     q.set_defaults(func=cmd_response)
 
     t = sub.add_parser("report", help="self-contained HTML report (index.html + PNG figures) of models")
@@ -229,4 +232,5 @@ def add_parsers(sub) -> None:
                    help="report folder (created; a previous analyzer report there is replaced)")
     t.add_argument("--modes", type=positive_int, default=8, metavar="K",
                    help="modes per table (default 8)")
+    add_restrict_includes(t, "a table = CSV")
     t.set_defaults(func=cmd_report)

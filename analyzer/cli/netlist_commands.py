@@ -4,10 +4,12 @@ from __future__ import annotations
 import json
 import sys
 
-from ..errors import AnalyzerError
-from ..output.files import emit, png_bytes, save_figure, write_atomic
-from ..output.formats import csv_text, voltage_json
-from .common import CliError, check_output_suffix, frequency, load_circuit, load_solvable, positive_int
+from ..errors import AnalyzerError, Location
+from ..output.formats import csv_text, resonances_json
+from .common import (
+    CliError, CommandIO, add_restrict_includes, check_output_suffix, frequency, load_circuit,
+    load_solvable, positive_int,
+)
 
 
 def _frequency_axis(args, circuit):
@@ -26,7 +28,8 @@ def _frequency_axis(args, circuit):
     except AnalyzerError as exc:
         if exc.location is not None:
             raise
-        raise CliError(f"sweep {spacing} {points} {start:g} .. {stop:g} Hz: {exc.message}") from None
+        raise CliError(f"sweep {spacing} {points} {start:g} .. {stop:g} Hz: {exc.message}",
+                       Location(args.netlist)) from None
 
 
 def _probes(args, circuit) -> list[str]:
@@ -52,7 +55,8 @@ def cmd_sweep(args) -> None:
 
     check_output_suffix(args.output, (".csv", ".json"), "-o")
     check_output_suffix(args.plot, (".png",), "--plot")
-    circuit, form = load_solvable(args.netlist)
+    io = CommandIO(args, [args.netlist])
+    circuit, form = load_solvable(io, args.netlist)
     freqs = _frequency_axis(args, circuit)
     probes = _probes(args, circuit)
     volts = sweep_voltages(circuit, freqs, probes, form=form)  # (F, P)
@@ -82,12 +86,10 @@ def cmd_sweep(args) -> None:
             marks = [r.frequency_hz for r in
                      find_resonances(circuit, lo, freqs[-1], form=form, check_topology=False).resonances]
         spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
-        fig = png_bytes(plots.sweep_figure(freqs, {p: volts[:, k] for k, p in enumerate(probes)},
-                                            title=circuit.title, log_x=spacing != "lin",
-                                            resonances=marks))
-    emit(text, args.output)
-    if fig is not None:
-        save_figure(fig, args.plot)
+        fig = plots.png_bytes(plots.sweep_figure(freqs, {p: volts[:, k] for k, p in enumerate(probes)},
+                                                  title=circuit.title, log_x=spacing != "lin",
+                                                  resonances=marks))
+    io.commit(text, fig)
 
 
 def _band(args, circuit) -> tuple[float, float]:
@@ -97,14 +99,20 @@ def _band(args, circuit) -> tuple[float, float]:
     if start is None or stop is None:
         raise CliError(f"{args.netlist}: no .ac line; give --start and --stop")
     if stop <= start:
-        raise CliError(f"the band needs start < stop, got {start:g} .. {stop:g} Hz")
+        given = [o for o, v in (("--start", args.start), ("--stop", args.stop)) if v is not None]
+        where = " and ".join(given) if given else ""
+        from_ac = len(given) < 2
+        what = (f"{where} {'with ' if where else ''}the .ac line" if from_ac else where).strip()
+        loc = ac.location if from_ac and ac is not None and ac.location is not None else Location(args.netlist)
+        raise CliError(f"the band needs start < stop, got {start:g} .. {stop:g} Hz (from {what})", loc)
     return start, stop
 
 
 def cmd_resonances(args) -> None:
     from ..analysis.resonance import find_resonances
 
-    circuit, form = load_solvable(args.netlist)
+    io = CommandIO(args, [args.netlist])
+    circuit, form = load_solvable(io, args.netlist)
     start, stop = _band(args, circuit)
     result = find_resonances(circuit, start, stop, form=form, check_topology=False)
     if result.fmin_hz > start:  # fmin = 0: the library starts the band at 1e-6 × fmax
@@ -114,13 +122,7 @@ def cmd_resonances(args) -> None:
     for w in result.warnings:
         print(f"{args.netlist}: warning: {w}", file=sys.stderr)
     if args.json:
-        doc = {"resonances": [
-            {"frequency_hz": r.frequency_hz,
-             **({"q": r.q} if r.q is not None and r.q != float("inf") else {}),
-             "excited": r.excited,
-             "voltages": {n: voltage_json(v) for n, v in r.voltages.items()}}
-            for r in result.resonances]}
-        emit(json.dumps(doc, indent=1) + "\n", args.output)
+        io.commit(resonances_json(result.resonances))
         return
     lossy = any(r.q is not None and r.q != float("inf") for r in result.resonances)
     lines = [f"{circuit.title or args.netlist}: {len(result.resonances)} resonances "
@@ -131,20 +133,32 @@ def cmd_resonances(args) -> None:
         # an undamped mode of a lossy circuit (a part no resistor reaches) has q None
         q = (f"  {r.q:12.6g}" if r.q is not None else f"  {'inf':>12}") if lossy else ""
         lines.append(f"{i:>3}  {r.frequency_hz:18.10g}{q}  {'yes' if r.excited else 'no (source at a node)'}")
-    if args.voltages:
+    head_text = "\n".join(lines) + "\n"
+    if not args.voltages:
+        io.commit(head_text)
+        return
+
+    def chunks():  # one mode at a time: 500,000 nodes × 20 modes are 10 million lines
+        yield head_text
         for i, r in enumerate(result.resonances, 1):
-            lines.append(f"\nmode {i} at {r.frequency_hz:.10g} Hz: node voltages")
-            for n, v in r.voltages.items():
-                v = complex(v)
-                lines.append(f"  {n:>12}  {v.real:+.6f}" + (f"{v.imag:+.6f}j" if v.imag else ""))
-    emit("\n".join(lines) + "\n", args.output)
+            names = list(r.voltages)
+            v = r.voltage_array()
+            if v.dtype.kind == "c":
+                body = "".join(f"  {n:>12}  {x.real:+.6f}" + (f"{x.imag:+.6f}j" if x.imag else "") + "\n"
+                               for n, x in zip(names, v.tolist()))
+            else:
+                body = "".join(f"  {n:>12}  {x:+.6f}\n" for n, x in zip(names, v.tolist()))
+            yield f"\nmode {i} at {r.frequency_hz:.10g} Hz: node voltages\n" + body
+
+    io.commit(chunks())
 
 
 def cmd_export_spice(args) -> None:
     from ..circuit.spice import export_ngspice
 
-    circuit = load_circuit(args.netlist)
-    write_atomic(args.output, export_ngspice(circuit))
+    io = CommandIO(args, [args.netlist])
+    circuit = load_circuit(io, args.netlist)
+    io.commit(export_ngspice(circuit))
 
 
 def add_parsers(sub) -> None:
@@ -158,6 +172,7 @@ def add_parsers(sub) -> None:
     s.add_argument("--probe", action="append", metavar="NODE", help="node to report (repeatable; default all)")
     s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.json (default: CSV on stdout)")
     s.add_argument("--plot", metavar="FILE.png", help="magnitude/phase plot")
+    add_restrict_includes(s, ".include files")
     s.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser("resonances", help="every resonance of a netlist in a band, with its mode voltages")
@@ -167,9 +182,11 @@ def add_parsers(sub) -> None:
     r.add_argument("--json", action="store_true", help="JSON output")
     r.add_argument("--voltages", action="store_true", help="also print each mode's node voltages")
     r.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
+    add_restrict_includes(r, ".include files")
     r.set_defaults(func=cmd_resonances)
 
     e = sub.add_parser("export-spice", help="write a deck that ngspice runs unchanged")
     e.add_argument("netlist")
     e.add_argument("-o", "--output", metavar="DECK", required=True)
+    add_restrict_includes(e, ".include files")
     e.set_defaults(func=cmd_export_spice)

@@ -22,6 +22,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ..inputs import InputError, InputReader, quote
+
 from ..errors import ModelError
 
 #: name of the station table shipped with the package (analyzer/data/<name>.csv)
@@ -317,7 +319,7 @@ def _parse_station_csv(text: str, source: str) -> StationTable:
         try:
             return float(text)
         except ValueError:
-            raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: not a number: {text!r}") from None
+            raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: not a number: {quote(text)}") from None
 
     try:
         stations = [number("station", r) for r in range(n + 1)]
@@ -340,7 +342,7 @@ def _parse_station_csv(text: str, source: str) -> StationTable:
         for r in (0, n):
             if cell(name, r) != "":
                 raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: station {r} is a free "
-                                 f"end and takes no bending flexibility (leave it blank), got {cell(name, r)!r}")
+                                 f"end and takes no bending flexibility (leave it blank), got {quote(cell(name, r))}")
         for r in range(1, n):
             if cell(name, r) == "":
                 raise ModelError(f"table: {source}:{body[r][0]}: column {name!r}: no value at interior station {r}")
@@ -363,7 +365,7 @@ def _parse_station_csv(text: str, source: str) -> StationTable:
                 raise ModelError(f"table: {source}:{body[r][0]}: column 'segment': row of station {r} must "
                                  + (f"hold segment {r} (stations {r}..{r + 1})" if r < n else
                                     "leave it blank (no segment beyond the last station)")
-                                 + f", got {text!r}")
+                                 + f", got {quote(text)}")
         return list(range(n))
 
     seg_rows = segment_rows()
@@ -374,7 +376,7 @@ def _parse_station_csv(text: str, source: str) -> StationTable:
         given = [cell(name, r) != "" for r in seg_rows]
         if cell(name, n) != "":
             raise ModelError(f"table: {source}:{body[n][0]}: column {name!r}: the last station {n} starts no "
-                             f"segment (leave it blank), got {cell(name, n)!r}")
+                             f"segment (leave it blank), got {quote(cell(name, n))}")
         if not any(given):
             return None
         if not all(given):
@@ -392,24 +394,24 @@ def _parse_station_csv(text: str, source: str) -> StationTable:
     )
 
 
-def read_station_table(source: str | Path) -> StationTable:
+def read_station_table(source: str | Path, *, inputs: InputReader | None = None) -> StationTable:
     """Read a station table: a path to a CSV file, or the name of a shipped data set.
 
-    Shipped data sets live in ``analyzer/data`` (``"gopher_mariner_nonuniform"``).
+    Shipped data sets live in ``analyzer/data`` (``"gopher_mariner_nonuniform"``). A
+    file is read through ``inputs`` (:class:`~analyzer.inputs.InputReader`: regular UTF-8
+    files of bounded size, its path policy; a new one if None).
     """
     s = str(source)
     path = Path(s)
     if path.suffix.lower() != ".csv" and "/" not in s and "\\" not in s:
         res = resources.files("analyzer").joinpath("data", f"{s}.csv")
         if not res.is_file():
-            raise ModelError(f"data: no shipped data set named {s!r}")
+            raise ModelError(f"data: no shipped data set named {quote(s)}")
         return _parse_station_csv(res.read_text(encoding="utf-8"), s)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ModelError(f"table: cannot read {s}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"table: {s} is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+        text = (inputs if inputs is not None else InputReader()).read(s).text
+    except InputError as exc:  # "table: t.csv: cannot read: ...", "table: t.csv:3: holds a NUL byte ..."
+        raise ModelError(f"table: {exc}") from None
     return _parse_station_csv(text, s)
 
 

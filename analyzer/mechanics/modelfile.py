@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import Location, ModelError
+from ..inputs import InputError, InputReader, brief, quote
 from .model import (
     Beam, Model, Scaling, ScalingWarning, SprungMass, beam_from_station_table, read_station_table,
 )
@@ -66,12 +67,18 @@ MAX_SECTIONS = 2000
 
 
 class _Ctx:
-    def __init__(self, path: str | None, text: str | None = None):
+    def __init__(self, path: str | None, text: str | None = None, inputs: InputReader | None = None):
         self.location = Location(path, None)
         self.text = text
+        self.inputs = inputs  # reads a table = CSV (None: a new InputReader)
 
     def error(self, message: str) -> ModelError:
         return ModelError(message, self.location)
+
+
+def _key(key: str) -> str:
+    """A TOML key for a message: as it is when plain, else quoted (at most 80 characters)."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]{1,80}", key) else quote(key)
 
 
 def _unknown(ctx: _Ctx, table: dict, allowed: set[str], prefix: str) -> None:
@@ -81,7 +88,7 @@ def _unknown(ctx: _Ctx, table: dict, allowed: set[str], prefix: str) -> None:
             low = {a.lower(): a for a in allowed}
             if key.lower() in low:
                 hint = f" (did you mean {low[key.lower()]!r}?)"
-            raise ctx.error(f"{prefix}{key}: unknown key{hint}; expected one of {', '.join(sorted(allowed))}")
+            raise ctx.error(f"{prefix}{_key(key)}: unknown key{hint}; expected one of {', '.join(sorted(allowed))}")
 
 
 def _number(ctx: _Ctx, table: dict, key: str, prefix: str) -> float | None:
@@ -89,7 +96,7 @@ def _number(ctx: _Ctx, table: dict, key: str, prefix: str) -> float | None:
         return None
     v = table[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ctx.error(f"{prefix}{key}: must be a number, got {v!r}")
+        raise ctx.error(f"{prefix}{key}: must be a number, got {brief(v)}")
     return float(v)
 
 
@@ -98,7 +105,7 @@ def _integer(ctx: _Ctx, table: dict, key: str, prefix: str) -> int | None:
         return None
     v = table[key]
     if isinstance(v, bool) or not isinstance(v, int):
-        raise ctx.error(f"{prefix}{key}: must be an integer, got {v!r}")
+        raise ctx.error(f"{prefix}{key}: must be an integer, got {brief(v)}")
     return v
 
 
@@ -173,23 +180,21 @@ def _beam(ctx: _Ctx, t: Any, base: Path | None) -> Beam:
             if "data" in t:
                 src = t["data"]
                 if not isinstance(src, str):
-                    raise ctx.error(f"beam.data: must be a string, got {src!r}")
+                    raise ctx.error(f"beam.data: must be a string, got {brief(src)}")
                 if "/" in src or "\\" in src or src.lower().endswith(".csv"):
-                    raise ctx.error(f"beam.data: {src!r} is a file; use table = {src!r}")
+                    raise ctx.error(f"beam.data: {quote(src)} is a file; use table = {quote(src)}")
             else:
                 src = t["table"]
                 if not isinstance(src, str):
-                    raise ctx.error(f"beam.table: must be a string (a CSV path), got {src!r}")
+                    raise ctx.error(f"beam.table: must be a string (a CSV path), got {brief(src)}")
                 path = Path(src)
                 if not path.is_absolute() and base is not None:
                     path = base / path
-                if not path.is_file():
-                    raise ctx.error(f"beam.table: no such file {str(path)!r}")
-                src = str(path)
+                src = str(path)  # (read through ctx.inputs: missing, a FIFO, outside the policy ...)
             shear = t.get("shear", True)
             if not isinstance(shear, bool):
-                raise ctx.error(f"beam.shear: must be true or false, got {shear!r}")
-            table = read_station_table(src)
+                raise ctx.error(f"beam.shear: must be true or false, got {brief(shear)}")
+            table = read_station_table(src, inputs=ctx.inputs) if "table" in t else read_station_table(src)
             if length is None and dx is None and table.dx is None:
                 raise ctx.error("beam.length: missing (the CSV gives no 'dx = ...'; give length or dx)")
             beam = beam_from_station_table(table, shear=shear, dx=dx, length=length)
@@ -237,7 +242,7 @@ def _sprung(ctx: _Ctx, items: Any, beam: Beam) -> tuple[SprungMass, ...]:
             raise ctx.error(f"{p}K: missing (give K, omega0, f0_cpm or f0_hz)")
         name = t.get("name")
         if name is not None and not isinstance(name, str):
-            raise ctx.error(f"{p}name: must be a string, got {name!r}")
+            raise ctx.error(f"{p}name: must be a string, got {brief(name)}")
         try:
             out.append(SprungMass.from_spec(
                 station, beam=beam, mass=_number(ctx, t, "mass", p), fraction=_number(ctx, t, "fraction", p),
@@ -296,19 +301,21 @@ def _strip_location(message: str) -> tuple[str, int | None]:
     return message, (int(m.group(1)) if m else None)
 
 
-def parse_model(data: dict, path: str | Path | None = None, text: str | None = None) -> Model:
+def parse_model(data: dict, path: str | Path | None = None, text: str | None = None, *,
+                inputs: InputReader | None = None) -> Model:
     """A :class:`Model` from an already parsed TOML document (a dict).
 
-    ``text`` (the TOML source, optional) lets warnings point at the line of their key.
+    ``text`` (the TOML source, optional) lets warnings point at the line of their key;
+    ``inputs`` reads a ``table =`` CSV (:class:`~analyzer.inputs.InputReader`).
     """
-    ctx = _Ctx(None if path is None else str(path), text)
+    ctx = _Ctx(None if path is None else str(path), text, inputs)
     base = None if path is None else Path(path).parent
     if not isinstance(data, dict):
         raise ctx.error("model: must be a TOML table")
     _unknown(ctx, data, TOP_KEYS, "")
     title = data.get("title", Path(path).stem if path is not None else "")
     if not isinstance(title, str):
-        raise ctx.error(f"title: must be a string, got {title!r}")
+        raise ctx.error(f"title: must be a string, got {brief(title)}")
     if "description" in data and not isinstance(data["description"], str):
         raise ctx.error("description: must be a string")
     if "beam" not in data:
@@ -329,17 +336,18 @@ def parse_model(data: dict, path: str | Path | None = None, text: str | None = N
     return model
 
 
-def loads_model(text: str, path: str | Path | None = None) -> Model:
-    """A :class:`Model` from TOML text (``path`` names it in errors and anchors ``table``)."""
+def loads_model(text: str, path: str | Path | None = None, *, inputs: InputReader | None = None) -> Model:
+    """A :class:`Model` from TOML text (``path`` names it in errors and anchors ``table``;
+    ``inputs`` reads the table)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg, line = _strip_location(str(exc))
         raise ModelError(f"TOML syntax: {msg}", Location(None if path is None else str(path), line)) from None
-    return parse_model(data, path, text)
+    return parse_model(data, path, text, inputs=inputs)
 
 
-def load_model(path: str | Path) -> Model:
+def load_model(path: str | Path, *, inputs: InputReader | None = None) -> Model:
     """Read a beam / sprung-mass model file (TOML; the schema is in the README).
 
     Units are the report's: tons, feet, seconds (masses in ton-sec²/ft, EI in ton-ft²,
@@ -354,12 +362,11 @@ def load_model(path: str | Path) -> Model:
     (20, 10)
     """
     p = Path(path)
+    # a regular UTF-8 file (a byte-order mark is fine) of bounded size; ``inputs`` also
+    # reads the table and lists both files (the command protects them from its outputs)
+    reader = inputs if inputs is not None else InputReader()
     try:
-        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark (some editors) is not an error
-    except OSError as exc:
-        raise ModelError(f"cannot read model file: {exc.strerror or exc}", Location(str(path), None)) from None
-    except UnicodeDecodeError as exc:
-        line = p.read_bytes()[: exc.start].count(b"\n") + 1
-        raise ModelError(f"not UTF-8 text ({exc.reason}); TOML files are UTF-8",
-                         Location(str(path), line)) from None
-    return loads_model(text, p)
+        text = reader.read(str(path), what="model file", confine=False).text
+    except InputError as exc:
+        raise ModelError(exc.message, exc.location) from None
+    return loads_model(text, p, inputs=reader)

@@ -1,5 +1,9 @@
-"""Text formats shared by the commands: CSV of float tables, JSON-safe values."""
+"""Text formats shared by the commands: CSV of float tables, JSON-safe values, the
+resonance list as streamed JSON."""
 from __future__ import annotations
+
+import json
+from typing import Iterator
 
 
 def fmt_float(x: float) -> str:
@@ -27,3 +31,39 @@ def json_safe(obj):
     if isinstance(obj, list):
         return [json_safe(v) for v in obj]
     return obj
+
+
+def _json_number(x: float) -> str:
+    return repr(x) if x - x == 0.0 else json.dumps(x)  # (json's NaN / Infinity)
+
+
+def resonances_json(resonances) -> Iterator[str]:
+    """``json.dumps({"resonances": [...]}, indent=1) + "\\n"`` of the modes (frequency,
+    Q when finite, excited, node voltages: a float, or ``{"re", "im"}``), byte for byte,
+    produced one mode at a time from the voltage arrays: 1,000,000 nodes × 20 modes never
+    become 20 million Python objects at once."""
+    if not resonances:
+        yield json.dumps({"resonances": []}, indent=1) + "\n"
+        return
+    yield '{\n "resonances": ['
+    keys: list[str] | None = None
+    for i, r in enumerate(resonances):
+        head = {"frequency_hz": r.frequency_hz,
+                **({"q": r.q} if r.q is not None and r.q != float("inf") else {}),
+                "excited": r.excited}
+        fields = "".join(f"\n   {json.dumps(k)}: {json.dumps(v)}," for k, v in head.items())
+        names = list(r.voltages)
+        if keys is None or len(keys) != len(names):
+            keys = [json.dumps(n) for n in names]
+        v = r.voltage_array()
+        if not names:
+            body = ' {}'
+        elif v.dtype.kind == "c":
+            body = " {" + ",".join(
+                f"\n    {k}: {_json_number(x.real)}" if x.imag == 0 else
+                f"\n    {k}: {{\n     \"re\": {_json_number(x.real)},\n     \"im\": {_json_number(x.imag)}\n    }}"
+                for k, x in zip(keys, v.tolist())) + "\n   }"
+        else:
+            body = " {" + ",".join(f"\n    {k}: {_json_number(x)}" for k, x in zip(keys, v.tolist())) + "\n   }"
+        yield ("," if i else "") + "\n  {" + fields + '\n   "voltages":' + body + "\n  }"
+    yield "\n ]\n}\n"

@@ -1,7 +1,8 @@
 """Figures (matplotlib, headless Agg backend). Imported only by commands that plot.
 
 One style for every figure lives in :func:`style`; each ``*_figure`` function
-returns a :class:`matplotlib.figure.Figure` and writes nothing itself.
+returns a :class:`matplotlib.figure.Figure` and writes nothing itself; :func:`png_bytes`
+renders one for the output writer (:mod:`analyzer.output.files`).
 """
 from __future__ import annotations
 
@@ -40,6 +41,17 @@ _STYLE = {
 def style() -> None:
     """Apply the project's figure style (idempotent)."""
     plt.rcParams.update(_STYLE)
+
+
+def png_bytes(fig: Figure) -> bytes:
+    """Render ``fig`` to PNG bytes (and release it): figures are rendered before any
+    output is written, so a rendering failure leaves every file as it was."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()
 
 
 def wrap_title(text: str, width: int = 90) -> str:

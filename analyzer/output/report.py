@@ -16,9 +16,12 @@ offline (inline CSS, no scripts, no external resources). Per model:
 
 Percent differences are 100·(a − b)/b with b named in the column heading.
 
-Writing is all-or-nothing: everything goes into a temporary folder beside the
-target, which is renamed into place only when complete. An existing target is
-replaced only if it is empty or a previous analyzer report.
+Writing is all-or-nothing, through the one output writer
+(:meth:`analyzer.output.files.Outputs.folder`): every file is rendered first, then all
+are written together with a manifest (``.analyzer-manifest.json``) naming them. A rerun
+replaces exactly the files of the previous report and refuses a folder holding anything
+else, naming the file. (A report written before manifests existed is recognised by its
+``index.html`` and the figures it shows.)
 """
 from __future__ import annotations
 
@@ -26,14 +29,13 @@ import html
 import math
 import os
 import re
-import shutil
-import tempfile
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
 from ..errors import AnalyzerError
+from ..inputs import InputReader
 
 GENERATOR = "analyzer report"
 _MARKER = f'<meta name="generator" content="{GENERATOR}">'
@@ -103,10 +105,11 @@ class _Methods:
     notes: dict[str, str] = field(default_factory=dict)
 
 
-def _description(path: Path) -> str:
+def _description(text: str) -> str:
+    """The model file's ``description`` (its TOML ``text``, already validated by load_model)."""
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except (OSError, tomllib.TOMLDecodeError):  # load_model has already validated it
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:  # pragma: no cover - load_model has read it
         return ""
     d = doc.get("description", "")
     return d if isinstance(d, str) else ""
@@ -286,14 +289,7 @@ def _intersections_table(k: int, curves, analog) -> str:
 # ---------------------------------------------------------------------------
 # figures
 # ---------------------------------------------------------------------------
-def _write_png(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    fig.savefig(path, format="png")
-    plt.close(fig)
-
-
-def _modes_figure(model, methods: _Methods, path: Path, say: Progress) -> str:
+def _modes_figure(model, methods: _Methods, say: Progress) -> tuple[str, bytes]:
     from . import plots
     from ..mechanics.receptance import bare_model
     from ..mechanics.shapes import match_modes
@@ -312,19 +308,17 @@ def _modes_figure(model, methods: _Methods, path: Path, say: Progress) -> str:
         modes, title=f"{model.title}: mode shapes ({method})",
         label="with sprung masses" if model.sprung_masses else "mode shape",
         sprung_stations=[s.station for s in model.sprung_masses], compare=compare, compare_label=label)
-    _write_png(fig, path)
     what = "with (solid) and without (dashed) the sprung masses, paired by shape" if compare else ""
-    return f"Mode shapes ({method}) {what}".strip()
+    return f"Mode shapes ({method}) {what}".strip(), plots.png_bytes(fig)
 
 
-def _response_figure(model, curves, path: Path) -> str:
+def _response_figure(model, curves) -> tuple[str, bytes]:
     from . import plots
 
     fig = plots.response_figure(curves, title=f"{model.title}: point receptance at station {curves.station}")
-    _write_png(fig, path)
     return (f"Point receptance of the bare beam at station {curves.station} from the analog"
             + (", the sprung masses' receptances and their intersections (natural frequencies); "
-               "effective mass below" if curves.sprung else ""))
+               "effective mass below" if curves.sprung else "")), plots.png_bytes(fig)
 
 
 def _figure(file: str, caption: str) -> str:
@@ -373,7 +367,9 @@ ton-sec²/ft, flexibilities in (ton-ft)⁻¹ and ft/ton, springs in ton/ft; elec
 """
 
 
-def _model_section(k: int, path: Path, model, out: Path, n_modes: int, say: Progress) -> tuple[str, str, str]:
+def _model_section(k: int, path: Path, model, description: str, files: dict[str, bytes], n_modes: int,
+                   say: Progress) -> tuple[str, str, str]:
+    """The HTML section of model ``k``; its figures are added to ``files`` (name -> PNG)."""
     from ..mechanics.compile import compile_model
     from ..mechanics.published import published_for
     from ..mechanics.receptance import response_curves
@@ -383,7 +379,7 @@ def _model_section(k: int, path: Path, model, out: Path, n_modes: int, say: Prog
     methods = _solve_all(model, n_modes, say)
     slug = f"{k}-{_slug(path.stem)}"
     parts = [f'<h2 id="{_e(slug)}">{k}. {_e(model.title)}</h2>',
-             _summary_table(k, path, model, _description(path))]
+             _summary_table(k, path, model, description)]
     if published is not None:
         parts.append(f'<p class="note">Recognised as a shipped GOPHER MARINER model: {_e(published.description)}.</p>')
     parts.append(_sprung_table(k, model, compiled, published))
@@ -396,53 +392,55 @@ def _model_section(k: int, path: Path, model, out: Path, n_modes: int, say: Prog
     figures = []
     say("mode-shape figure")
     name = f"{slug}-modes.png"
-    figures.append(_figure(name, _modes_figure(model, methods, out / name, say)))
+    caption, files[name] = _modes_figure(model, methods, say)
+    figures.append(_figure(name, caption))
     for st in stations:
         say(f"receptance at station {st} (analog sweep, intersections)")
         curves = response_curves(model, st)
         if curves.sprung:
             parts.append(_intersections_table(k, curves, methods.modes["analog"]))
         name = f"{slug}-response-station{st}.png"
-        figures.append(_figure(name, _response_figure(model, curves, out / name)))
+        caption, files[name] = _response_figure(model, curves)
+        figures.append(_figure(name, caption))
     parts.append("<h3>Figures</h3>")
     parts.extend(figures)
     return slug, model.title, "\n".join(p for p in parts if p)
 
 
-def _check_target(target: Path) -> None:
-    if target.exists() and not target.is_dir():
-        raise ReportError(f"{target}: exists and is not a folder")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise ReportError(f"{target}: folder {str(parent)!r} does not exist")
-    if target.is_dir() and any(target.iterdir()):
-        index = target / "index.html"
-        try:
-            ours = index.is_file() and _MARKER in index.read_text(encoding="utf-8", errors="replace")[:2000]
-        except OSError:
-            ours = False
-        if not ours:
-            raise ReportError(f"{target}: folder is not empty and holds no analyzer report; "
-                              "refusing to replace it")
+def adopt_legacy_report(folder: str) -> set[str]:
+    """The files of a report written before manifests existed: ``index.html`` with this
+    generator's marker, and the figures it shows (plain names beside it). Empty if the
+    folder holds no such report. (For :meth:`~analyzer.output.files.Outputs.folder`.)"""
+    index = os.path.join(folder, "index.html")
+    try:
+        text = InputReader(limit=16 * 2**20).read(index).text
+    except AnalyzerError:
+        return set()
+    if _MARKER not in text[:2000]:
+        return set()
+    names = set(re.findall(r'<img src="([^"/\\]+)"', text))
+    return {"index.html"} | {html.unescape(n) for n in names}
 
 
-def _install(tmp: Path, target: Path) -> None:
-    """Move the finished report into place (replacing a previous one)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-        os.rmdir(old)
-        os.rename(target, old)
-        try:
-            os.rename(tmp, target)
-        except BaseException:
-            os.rename(old, target)
-            raise
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.rename(tmp, target)
+def report_files(models: Sequence[tuple[Path, object, str]], *, n_modes: int = 8,
+                 progress: Progress | None = None) -> dict[str, bytes]:
+    """The report's files, name -> bytes: ``index.html`` and its PNG figures.
+
+    ``models``: ``(path, Model, TOML text)`` of each model file, as loaded (the text
+    gives the description). ``n_modes``: modes per table; ``progress`` receives one line
+    per step. Nothing is written here.
+    """
+    say = progress or (lambda _msg: None)
+    if n_modes < 1:
+        raise ReportError(f"modes: need at least 1, got {n_modes}")
+    files: dict[str, bytes] = {}
+    sections = []
+    for k, (path, model, text) in enumerate(models, 1):
+        def step(msg: str, _k: int = k, _p: Path = path) -> None:
+            say(f"[{_k}/{len(models)}] {_p}: {msg}")
+        sections.append(_model_section(k, path, model, _description(text), files, n_modes, step))
+    files["index.html"] = _page(sections, [p for p, _, _ in models]).encode("utf-8")
+    return files
 
 
 def build_report(models: Sequence[Path], target: Path, *, n_modes: int = 8,
@@ -451,31 +449,25 @@ def build_report(models: Sequence[Path], target: Path, *, n_modes: int = 8,
 
     ``n_modes``: modes per table. ``progress`` receives one line per step.
     Returns the path of ``index.html``. Raises :class:`AnalyzerError` (nothing
-    written) on bad input.
+    written) on bad input, and :class:`~analyzer.output.files.OutputError` for a
+    folder that holds files this report did not write.
     """
     from ..mechanics.modelfile import load_model
+    from .files import Outputs
 
-    say = progress or (lambda _msg: None)
-    if n_modes < 1:
-        raise ReportError(f"modes: need at least 1, got {n_modes}")
-    target = Path(target)
-    _check_target(target)
-    loaded = [(Path(p), load_model(p)) for p in models]  # every input checked before any work
-    parent = target.parent if str(target.parent) else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
-    try:
-        sections = []
-        for k, (path, model) in enumerate(loaded, 1):
-            def step(msg: str, _k: int = k, _p: Path = path) -> None:
-                say(f"[{_k}/{len(loaded)}] {_p}: {msg}")
-            sections.append(_model_section(k, path, model, tmp, n_modes, step))
-        (tmp / "index.html").write_text(_page(sections, [p for p, _ in loaded]), encoding="utf-8")
-        _check_target(target)  # still safe to replace?
-        _install(tmp, target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return target / "index.html"
+    out = Outputs(models)
+    folder = out.folder(target, adopt=adopt_legacy_report)
+    loaded = []
+    for p in models:  # every input checked before any work
+        reader = InputReader()
+        model = load_model(p, inputs=reader)
+        for f in reader.files:
+            out.protect(f.path)
+        loaded.append((Path(p), model, reader.read(p, confine=False).text))
+    for name, data in report_files(loaded, n_modes=n_modes, progress=progress).items():
+        folder.add(name, data)
+    out.commit()
+    return Path(target) / "index.html"
 
 
-__all__ = ["GENERATOR", "ReportError", "build_report"]
+__all__ = ["GENERATOR", "ReportError", "adopt_legacy_report", "build_report", "report_files"]
