@@ -190,3 +190,54 @@ def test_a_max_cpm_that_is_not_positive_and_finite_is_refused(tmp_path, capsys, 
     err = capsys.readouterr().err
     assert err.endswith(f"argument --max-cpm: must be a positive finite number of cpm: '{value}' "
                         f"(see analyzer {command[0]} --help)\n")
+
+
+# ---- near critical damping: what is listed, how it is labelled --------------------------------
+
+def series_rlc(r: float, ac: str = "AC 1") -> str:
+    return f"rlc\nV1 in 0 {ac}\nR1 in a {r!r}\nL1 a b 1m\nC1 b 0 1u\n"
+
+
+def damped_pole(r: float) -> tuple[float, float]:
+    """(ω_d/2π, Q) of the series RLC above: s = −R/2L ± j·sqrt(1/LC − (R/2L)²), Q = ω0·L/R."""
+    sigma, w0 = r / 2e-3, 1 / math.sqrt(1e-9)
+    return math.sqrt(w0 * w0 - sigma * sigma) / (2 * math.pi), w0 * 1e-3 / r
+
+
+@pytest.mark.parametrize("r", [52.0, 60.0, 63.0])
+def test_a_mode_damped_past_q_0707_is_named_not_listed(r):
+    # 1/2 < Q < 1/sqrt(2): an eigenvalue in the band but outside the counted region and
+    # without a response peak; it was listed (and labelled "source at a node") though
+    # the count (Q > 0.707) never covered it
+    f, q = damped_pole(r)
+    assert 0.5 < q < 1 / math.sqrt(2)
+    res = find_resonances(parse(series_rlc(r)), 1.0, 1e5)
+    assert res.resonances == [] and res.count == 0
+    assert res.warnings == [f"1 mode(s) in the band have Q <= 0.707 (near critical damping: no response "
+                            f"peak) and are not resonances: {f:.6g} Hz (Q {q:.3g})"]
+
+
+@pytest.mark.parametrize("r", [10.0, 40.0, 44.0, 44.6, 44.7, 44.72])
+def test_the_excited_label_agrees_with_the_warnings(tmp_path, capsys, r):
+    p = tmp_path / "rlc.cir"
+    p.write_text(series_rlc(r))
+    assert main(["resonances", str(p), "--start", "1", "--stop", "1e5"]) == 0
+    out, err = capsys.readouterr()
+    rows = out.splitlines()[2:]
+    f, q = damped_pole(r)
+    assert len(rows) == 1 and float(rows[0].split()[1]) == pytest.approx(f, rel=1e-9)
+    assert float(rows[0].split()[2]) == pytest.approx(q, rel=1e-5)
+    warned = "show no response peak" in err and f"{f:.10g} Hz" in err
+    label = rows[0].split(None, 3)[3]
+    assert label == ("no (driven, but no response peak)" if warned else "yes")
+    if q > 1.0:  # a clear peak
+        assert label == "yes" and err == ""
+
+
+def test_without_an_ac_source_no_mode_is_said_to_have_its_source_at_a_node(tmp_path, capsys):
+    p = tmp_path / "rlc.cir"
+    p.write_text(series_rlc(10.0, ac="DC 1"))
+    assert main(["resonances", str(p), "--start", "1", "--stop", "1e5"]) == 0
+    out, err = capsys.readouterr()
+    assert out.splitlines()[2].endswith("no (no AC source)")
+    assert "no independent source with a non-zero AC value" in err

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import re
 from pathlib import Path
 from typing import Sequence
 
@@ -186,14 +188,65 @@ def add_restrict_includes(parser, what: str) -> None:
                              "you did not write); anything else is refused by its path")
 
 
+#: longest run of non-blank characters a message shows whole (a quoted token is ~85)
+MAX_RUN = 100
+#: longest message printed (a message listing many names is cut, with its length said)
+MAX_MESSAGE = 2000
+_RUN_RE = re.compile(r"\S{%d,}" % (MAX_RUN + 1))
+_LOCATION_TAIL_RE = re.compile(r"(?::\d+)?:?\Z")
+
+
+def _is_path(run: str, keep: set[str]) -> bool:
+    """``run`` (perhaps ``PATH:LINE:``) is a path the user gave or a file that exists."""
+    path = _LOCATION_TAIL_RE.sub("", run)
+    if path in keep or run in keep:
+        return True
+    try:
+        return len(path) <= 4096 and os.path.exists(path)
+    except (OSError, ValueError):
+        return False
+
+
+def one_line(text: str, keep: Sequence[str] = ()) -> str:
+    """``text`` as one bounded line for stderr, whatever input it echoes: control
+    characters (newlines included) escaped, every run of more than :data:`MAX_RUN`
+    non-blank characters cut like :func:`analyzer.inputs.quote` cuts (``'zzz…'
+    (1,000,000 characters)``) unless it is a path (``keep``, or an existing file), and at
+    most :data:`MAX_MESSAGE` characters in all. The library's messages quote a token
+    when they name one; this is the guarantee for all of them (element names, rests of
+    lines, expressions)."""
+    if not text.isprintable():
+        text = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+    if len(text) > MAX_RUN:
+        kept = set(keep)
+
+        def cut(m: re.Match) -> str:
+            run = m.group()
+            return run if _is_path(run, kept) else f"{run[:80]}… ({len(run):,} characters)"
+
+        text = _RUN_RE.sub(cut, text)
+    if len(text) > MAX_MESSAGE:
+        text = f"{text[:MAX_MESSAGE]}… (a message of {len(text):,} characters, cut)"
+    return text
+
+
+def paths_of(args) -> list[str]:
+    """The file names on the command line (inputs and outputs), shown whole in messages."""
+    names = [getattr(args, a, None) for a in ("netlist", "model", "compare", "output", "plot")]
+    names += list(getattr(args, "models", None) or [])
+    return [str(n) for n in names if n]
+
+
 def located(exc: AnalyzerError, args) -> str:
-    """The message, prefixed with the input file when the error names no place itself."""
+    """The message, prefixed with the input file when the error names no place itself,
+    as one bounded line (:func:`one_line`)."""
     text = str(exc)
     from ..output.files import OutputError
 
+    keep = paths_of(args)
     if exc.location is not None or isinstance(exc, (CliError, OutputError)):
-        return text
+        return one_line(text, keep)
     source = getattr(args, "model", None) or getattr(args, "netlist", None)
     if source is None or text.startswith(f"{source}:"):
-        return text
-    return f"{source}: {text}"
+        return one_line(text, keep)
+    return one_line(f"{source}: {text}", keep)

@@ -19,7 +19,7 @@ from typing import Callable, Sequence
 
 from ..errors import AnalyzerError
 from . import model_commands, netlist_commands
-from .common import EXIT_USAGE, located
+from .common import EXIT_USAGE, located, one_line, paths_of
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,23 +48,36 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             func(args)
     except AnalyzerError as exc:
-        print(located(exc, args), file=sys.stderr)
+        print(located(_in_model_terms(exc, args), args), file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # e.g. `analyzer sweep deck.cir | head` (stdout itself is checked)
         sys.stderr.close()
         return 0
     except OSError as exc:  # (the outputs and inputs have their own messages: this is a last resort)
         name = exc.filename if exc.filename is not None else _source(args)
-        print(f"{name}: {exc.strerror or exc}", file=sys.stderr)
+        print(one_line(f"{name}: {exc.strerror or exc}", paths_of(args)), file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
     except MemoryError:
         # (a numpy allocation names its size; Python's own MemoryError says nothing)
-        print(f"{_source(args)}: out of memory: this input needs more memory than the process may use",
-              file=sys.stderr)
+        print(one_line(f"{_source(args)}: out of memory: this input needs more memory than the "
+                       "process may use", paths_of(args)), file=sys.stderr)
         return EXIT_USAGE
     return 0
+
+
+def _in_model_terms(exc: AnalyzerError, args) -> AnalyzerError:
+    """A circuit-core error met while solving a model's analog, naming the model's keys
+    and stations instead of the compiled circuit's elements and nodes (``Rd0``, ``v2``)."""
+    from ..errors import NetlistError, SingularCircuitError, TopologyError
+
+    if not (getattr(args, "model", None) or getattr(args, "models", None)) or not isinstance(
+            exc, (NetlistError, SingularCircuitError, TopologyError)):
+        return exc
+    from ..mechanics.compile import in_model_terms
+
+    return type(exc)(f"the model's analog circuit: {in_model_terms(exc.message)}", exc.location)
 
 
 def _source(args) -> str:

@@ -8,7 +8,7 @@ from ..errors import AnalyzerError, Location
 from ..output.formats import csv_text, resonances_json
 from .common import (
     CliError, CommandIO, add_restrict_includes, check_output_suffix, frequency, load_circuit,
-    load_solvable, positive_int,
+    load_solvable, one_line, positive_int,
 )
 
 
@@ -120,11 +120,12 @@ def cmd_resonances(args) -> None:
               "(0 Hz modes are never resonances); give --start to search lower", file=sys.stderr)
         start = result.fmin_hz
     for w in result.warnings:
-        print(f"{args.netlist}: warning: {w}", file=sys.stderr)
+        print(one_line(f"{args.netlist}: warning: {w}", [args.netlist]), file=sys.stderr)
     if args.json:
         io.commit(resonances_json(result.resonances))
         return
     lossy = any(r.q is not None and r.q != float("inf") for r in result.resonances)
+    driven = _driven(circuit)
     lines = [f"{circuit.title or args.netlist}: {len(result.resonances)} resonances "
              f"in {start:g} .. {stop:g} Hz"]
     head = f"{'#':>3}  {'frequency (Hz)':>18}" + (f"  {'Q':>12}" if lossy else "") + "  excited"
@@ -132,7 +133,7 @@ def cmd_resonances(args) -> None:
     for i, r in enumerate(result.resonances, 1):
         # an undamped mode of a lossy circuit (a part no resistor reaches) has q None
         q = (f"  {r.q:12.6g}" if r.q is not None else f"  {'inf':>12}") if lossy else ""
-        lines.append(f"{i:>3}  {r.frequency_hz:18.10g}{q}  {'yes' if r.excited else 'no (source at a node)'}")
+        lines.append(f"{i:>3}  {r.frequency_hz:18.10g}{q}  {_excited_label(r, driven)}")
     head_text = "\n".join(lines) + "\n"
     if not args.voltages:
         io.commit(head_text)
@@ -151,6 +152,29 @@ def cmd_resonances(args) -> None:
             yield f"\nmode {i} at {r.frequency_hz:.10g} Hz: node voltages\n" + body
 
     io.commit(chunks())
+
+
+def _driven(circuit) -> bool:
+    """The circuit has an independent source with a non-zero AC value."""
+    from ..circuit.elements import CurrentSource, VoltageSource
+
+    return any(isinstance(e, (VoltageSource, CurrentSource)) and e.ac != 0 for e in circuit)
+
+
+def _excited_label(r, driven: bool) -> str:
+    """Why a mode is (not) excited, in the words of the warnings ``find_resonances``
+    gives: a mode the sources drive (participation ≥ PARTICIPATION_WARN) without a
+    response peak is warned about as "masked by a neighbour or heavily damped" (a Q
+    near critical damping), never "source at a node"."""
+    from ..analysis.resonance.find import PARTICIPATION_WARN
+
+    if r.excited:
+        return "yes"
+    if not driven:
+        return "no (no AC source)"
+    if r.participation >= PARTICIPATION_WARN:
+        return "no (driven, but no response peak)"
+    return "no (source at a node)"
 
 
 def cmd_export_spice(args) -> None:

@@ -34,6 +34,7 @@ beam whose flexibilities are scaled by α/α_derived (β/β_derived).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping
 
@@ -124,12 +125,43 @@ def check_analog_values(model: Model) -> None:
             if s.damping is not None:
                 checks.append((p + "damping", "damper resistor 1/(lambda*nu*c)",
                                np.array([1.0 / (np.float64(lam) * nu * s.damping)])))
+    from ..analysis.topology import VALUE_RANGE  # what the circuit solver accepts
+
     for key, what, values in checks:
         bad = ~(np.isfinite(values) & (values > 0))
         if bad.any():
             v = float(values[np.flatnonzero(bad)[0]])
             raise ModelError(f"{key}: the analog's {what} is {v!r}, not a positive finite number; "
                              "the value (or the scaling lambda, nu, tau) is out of range")
+        # (checked here, so that the message names the key, not the element: "Rd0: ...")
+        bad = (values > VALUE_RANGE) | (values < 1.0 / VALUE_RANGE)
+        if bad.any():
+            v = float(values[np.flatnonzero(bad)[0]])
+            raise ModelError(f"{key}: the analog's {what} is {v:g}, outside the range the solver "
+                             f"handles in double precision ({1.0 / VALUE_RANGE:g} .. {VALUE_RANGE:g}); "
+                             "the value (or the scaling lambda, nu, tau) is out of range")
+
+
+#: the compiled circuit's element names (module docstring) in the model's words
+_ELEMENT_TERMS = {
+    "Cm": "the mass of station {}", "Nt": "the lever of segment {} (dx/tau)",
+    "Ls": "the shear flexibility of segment {}", "Lb": "the bending flexibility at station {}",
+    "Cj": "the rotary inertia of segment {}", "Lk": "sprung_mass[{}].K",
+    "Rd": "sprung_mass[{}].damping", "Cs": "sprung_mass[{}].mass",
+}
+_NODE_TERMS = {"v": "station {}", "a": "the rotation of segment {}", "w": "the lever end of segment {}",
+               "u": "sprung_mass[{}]"}
+_ELEMENT_RE = re.compile(r"\b(Cm|Nt|Ls|Lb|Cj|Lk|Rd|Cs)(\d+)\b")
+_NODE_RE = re.compile(r"\b([vawu])(\d+)\b")
+
+
+def in_model_terms(message: str) -> str:
+    """A circuit-core message about a compiled model's analog (``Rd0: ...``, ``KCL at v2``,
+    ``V(u0)``) with its element and node names in the model's words
+    (``sprung_mass[0].damping``, ``station 2``, ``sprung_mass[0]``)."""
+    message = _ELEMENT_RE.sub(lambda m: _ELEMENT_TERMS[m.group(1)].format(m.group(2)), message)
+    message = message.replace("Idrive", "the drive")
+    return _NODE_RE.sub(lambda m: _NODE_TERMS[m.group(1)].format(m.group(2)), message)
 
 
 def compile_model(model: Model, drive_station: int = 0, title: str | None = None,

@@ -205,6 +205,18 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
                      f"eigenvalue(s) with {f_lo:g} <= f <= {fmax_hz:g} Hz and Q > 0.707, the "
                      f"eigen-analysis {in_region}")
     modes = [m for m in _modes(p, clusters) if lo <= m.z.imag <= hi]
+    # A resonance is a mode the count covers, Q > 1/√2 (the region T): a mode damped
+    # more than that (near critical damping) has no response peak, so it is named in
+    # the warnings, never listed as a resonance the count did not certify.
+    outside = [m for m in modes if not _inside(region, complex(m.z))]
+    if outside:  # (a growing one is in the "network is active" warning below)
+        modes = [m for m in modes if _inside(region, complex(m.z))]
+    damped = [m for m in outside if m.z.real < 0]
+    if damped:
+        shown = ", ".join(f"{m.z.imag * s0 / _TWO_PI:.6g} Hz (Q {abs(m.z) / (-2 * m.z.real):.3g})"
+                          for m in damped[:10]) + (" …" if len(damped) > 10 else "")
+        notes.append(f"{len(damped)} mode(s) in the band have Q <= 0.707 (near critical damping: "
+                     f"no response peak) and are not resonances: {shown}")
     modes.sort(key=lambda m: (m.z.imag, m.group))
     if result.unstable:
         fastest = max(result.unstable, key=lambda s: s.real)
