@@ -277,7 +277,7 @@ def test_numpy_runtime_warnings_stay_off_stderr(tmp_path, capsys, monkeypatch):
     with np.errstate(over="warn"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         msg = fails(capsys, ["export-spice", "x.cir", "-o", tmp_path / "y.cir"])
-    assert msg == "the one line"
+    assert msg == "x.cir: the one line"  # (issue 15: a message without a place names the input)
     assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
 
 

@@ -10,7 +10,7 @@ import re
 from pathlib import Path
 from typing import Sequence
 
-from ..errors import AnalyzerError
+from ..errors import AnalyzerError, Location
 
 EXIT_USAGE = 2
 
@@ -21,7 +21,7 @@ class CliError(AnalyzerError):
 
 def check_output_suffix(path: str | None, allowed: Sequence[str], option: str) -> None:
     if path is not None and Path(path).suffix.lower() not in allowed:
-        raise CliError(f"{option} {path}: the file name must end in {' or '.join(allowed)}")
+        raise CliError(f"{option}: the file name must end in {' or '.join(allowed)}", Location(path))
 
 
 class CommandIO:
@@ -67,7 +67,6 @@ class CommandIO:
 
     def netlist(self, path: str):
         """The netlist at ``path``, parsed (not empty), its files protected."""
-        from ..errors import Location
         from ..circuit.netlist import parse_file
 
         reader = self.reader(path)
@@ -244,9 +243,12 @@ def located(exc: AnalyzerError, args) -> str:
     from ..output.files import OutputError
 
     keep = paths_of(args)
-    if exc.location is not None or isinstance(exc, (CliError, OutputError)):
+    if exc.location is not None or isinstance(exc, OutputError):
         return one_line(text, keep)
-    source = getattr(args, "model", None) or getattr(args, "netlist", None)
-    if source is None or text.startswith(f"{source}:"):
+    models = getattr(args, "models", None)
+    source = (getattr(args, "model", None) or getattr(args, "netlist", None)
+              or (models[0] if models else None))
+    # (a command-line error that names no file, "--probe x: ...", is the input's too)
+    if source is None or any(text.startswith(f"{p}:") for p in keep):
         return one_line(text, keep)
     return one_line(f"{source}: {text}", keep)
