@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # (one per parsed element: no __dict__ each)
 class Location:
     """Where a piece of user input came from (1-based line number)."""
 

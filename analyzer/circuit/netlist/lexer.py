@@ -24,6 +24,21 @@ def parse_value(token: str) -> float:
     value = plain_float(token)  # the common case, exactly as the grammar below reads it
     if value is not None:
         return value
+    value = _SUFFIXED.get(token)
+    if value is None:
+        value = _suffixed_value(token)
+        if len(_SUFFIXED) < _SUFFIXED_MAX and len(token) <= 32:
+            _SUFFIXED[token] = value
+    return value
+
+
+#: values of suffixed tokens already read ("1u", "10meg"): a generated deck repeats a few
+#: of them a million times (a quarter of its parse); short tokens only, errors never
+_SUFFIXED: dict[str, float] = {}
+_SUFFIXED_MAX = 1 << 16
+
+
+def _suffixed_value(token: str) -> float:
     text = token.strip()
     sign = 1.0
     if text[:1] in ("+", "-"):

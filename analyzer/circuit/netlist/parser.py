@@ -27,7 +27,7 @@ def parse(text: str, filename: str | None = None, *, inputs: InputReader | None 
     # cyclic garbage collector would only rescan them again and again (about a
     # quarter of the time for a 6,000-line deck, and a growing share for larger
     # ones), so it is paused meanwhile; whatever cycles the parse leaves (e.g. from
-    # an error) are collected once it is resumed.
+    # an error) are collected by a later full collection.
     paused = gc.isenabled()
     if paused:
         gc.disable()
@@ -43,6 +43,12 @@ def parse(text: str, filename: str | None = None, *, inputs: InputReader | None 
         circuit.resolve_references()
     finally:
         if paused:
+            # Its objects are all young: left there, the collector would scan them at the
+            # next young collection, again in the middle generation, and again in a full
+            # one (about 3 s for a 1,000,000-element deck). Frozen and unfrozen they go
+            # straight to the oldest generation, scanned only by the next full collection.
+            gc.freeze()
+            gc.unfreeze()
             gc.enable()
     return circuit
 
