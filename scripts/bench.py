@@ -462,8 +462,12 @@ def w9(smoke: bool, cli: list[str] | None, tmp: str) -> list[Row]:
     lo, hi = ladder_hz(n, 0.5), ladder_hz(n, W9_MODES + 0.5)  # modes 1 .. 20, none at an edge
     f_sweep = np.linspace(ladder_hz(n, 1.3), ladder_hz(n, 19.7), 10)  # between modes
     res_out, sweep_out = os.path.join(tmp, "w9.txt"), os.path.join(tmp, "w9.csv")
+    json_out = os.path.join(tmp, "w9.json")
     jobs = [
         ("resonances", ["resonances", deck, "--start", repr(lo), "--stop", repr(hi), "-o", res_out]),
+        # every mode's voltage at every node: 20 × 500,000 numbers (~350 MB of JSON)
+        ("resonances --json", ["resonances", deck, "--start", repr(lo), "--stop", repr(hi), "--json",
+                               "-o", json_out]),
         ("sweep", ["sweep", deck, "--spacing", "lin", "--points", "10", "--start", repr(float(f_sweep[0])),
                    "--stop", repr(float(f_sweep[-1])), "--probe", "v1", "-o", sweep_out]),
     ]
@@ -481,9 +485,20 @@ def w9(smoke: bool, cli: list[str] | None, tmp: str) -> list[Row]:
         runs.sort()
         wall, cpu, _ = runs[len(runs) // 2]
         peak = max(p for _, _, p in runs)
-        if what == "resonances":
-            lines = open(res_out).read().splitlines()
-            got = np.array([float(ln.split()[1]) for ln in lines[2:]])
+        if what.startswith("resonances"):
+            if what == "resonances":
+                lines = open(res_out).read().splitlines()
+                got = np.array([float(ln.split()[1]) for ln in lines[2:]])
+            else:  # the modes' frequencies, and a voltage for every node of every mode
+                freqs, volts = [], 0
+                with open(json_out) as fh:
+                    for ln in fh:
+                        if ln.startswith('   "frequency_hz": '):
+                            freqs.append(float(ln.split(": ")[1].rstrip(",\n")))
+                        elif ln.startswith('    "v'):
+                            volts += 1
+                got = np.array(freqs) if volts == n * len(freqs) else np.zeros(0)
+                os.unlink(json_out)
             want = np.array([ladder_hz(n, k) for k in range(1, W9_MODES + 1)])
             ok = got.size == W9_MODES and bool(np.all(np.abs(got / want - 1) < 1e-9))
             err_rel = float(np.max(np.abs(got / want - 1))) if got.size == W9_MODES else None
@@ -534,7 +549,7 @@ def ratios(rows: list[Row]) -> dict:
             out[f"W5 {label} peak MB at {ok[-1].workload[3:]} (target <= 2048)"] = ok[-1].peak_mb
     for r in rows:
         if r.workload.startswith("W9") and r.seconds is not None:
-            what = r.variant.split()[1]
+            what = r.variant[len("analyzer "):-len(" (process)")]
             out[f"{r.workload} {what} seconds (target <= 30)"] = r.seconds
             out[f"{r.workload} {what} CPU seconds"] = r.extra.get("cpu_s")
             out[f"{r.workload} {what} peak MB (target <= 2048)"] = r.peak_mb
