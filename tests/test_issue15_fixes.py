@@ -8,7 +8,7 @@ import math
 import pytest
 
 from analyzer.cli import main
-from analyzer.errors import NetlistError, TopologyError
+from analyzer.errors import AnalyzerError, NetlistError, TopologyError
 from analyzer.circuit.netlist import parse
 from analyzer.analysis.resonance import find_resonances
 from analyzer.analysis.sweep import sweep_voltages
@@ -241,3 +241,31 @@ def test_without_an_ac_source_no_mode_is_said_to_have_its_source_at_a_node(tmp_p
     out, err = capsys.readouterr()
     assert out.splitlines()[2].endswith("no (no AC source)")
     assert "no independent source with a non-zero AC value" in err
+
+
+# ---- how wide a band one search takes ---------------------------------------------------------
+
+def test_a_band_of_twelve_decades_is_searched_as_given():
+    from analyzer.analysis.resonance.find import MAX_BAND_RATIO
+
+    for loss in ("", "R1 a 0 1k\n"):
+        c = parse(f"tank\nI1 0 a AC 1\nL1 a 0 {L!r}\nC1 a 0 {C!r}\n{loss}")
+        r = find_resonances(c, 1e5 / MAX_BAND_RATIO, 1e5)
+        q = 1e3 * math.sqrt(C / L) if loss else math.inf
+        assert r.fmin_hz == 1e-7 and len(r.resonances) == 1 and r.warnings == []
+        assert r.resonances[0].frequency_hz == pytest.approx(F0 * math.sqrt(1 - 1 / (4 * q * q)), rel=1e-9)
+
+
+@pytest.mark.parametrize("start, stop, message", [
+    (1e-30, 1e5, "resonance band 1e-30 .. 100000 Hz spans 35 decades; one search resolves at most 12"),
+    (1e-300, 1e10, "resonance band: 1e-300 Hz is below the supported 1e-100 Hz"),
+    (0.0, 1e-95, "resonance band: 1e-101 Hz is below the supported 1e-100 Hz"),
+])
+def test_a_band_no_search_resolves_is_refused(start, stop, message):
+    # with the 1e-6 x stop floor gone, such a band gave a traceback (a lossless tank at
+    # 1e-300 Hz), or missed the resonance with only a warning (a lossy one at 1e-30 Hz)
+    for loss in ("", "R1 a 0 1k\n"):
+        c = parse(f"tank\nI1 0 a AC 1\nL1 a 0 {L!r}\nC1 a 0 {C!r}\n{loss}")
+        with pytest.raises(AnalyzerError) as err:
+            find_resonances(c, start, stop)
+        assert str(err.value).startswith(message)

@@ -79,10 +79,11 @@ def cmd_sweep(args) -> None:
     if args.plot:
         from ..output import plots
         from ..analysis.resonance import find_resonances
+        from ..analysis.resonance.find import MAX_BAND_RATIO, MIN_BAND_HZ
 
         marks = None
-        if freqs.size > 1 and freqs[-1] > freqs[0]:
-            lo = max(freqs[0], 1e-12)
+        if freqs.size > 1 and freqs[-1] > freqs[0] and freqs[-1] > MIN_BAND_HZ * MAX_BAND_RATIO:
+            lo = max(freqs[0], freqs[-1] / MAX_BAND_RATIO)  # the part of the axis one search resolves
             marks = [r.frequency_hz for r in
                      find_resonances(circuit, lo, freqs[-1], form=form, check_topology=False).resonances]
         spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")

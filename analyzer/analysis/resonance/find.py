@@ -59,7 +59,8 @@ normalised as above.
 
 Zero-frequency eigenvalues (rigid-body modes of a mechanical analog, inductor loops,
 capacitor cut-sets) are never resonances; with ``fmin = 0`` the band starts at
-``1e-6·fmax``.
+``1e-6·fmax``; a given fmin is the band's start, and a band at most
+:data:`MAX_BAND_RATIO` wide (12 decades) is searched at once.
 """
 from __future__ import annotations
 
@@ -84,6 +85,11 @@ DENSE_EIG_LIMIT = 500
 PARTICIPATION_WARN = 1e-6
 #: the band's lower edge when fmin = 0, as a fraction of fmax
 LOW_EDGE = 1e-6
+#: widest band one search resolves, fmax/fmin (modes at 1e-14 × the top of the band still
+#: came out right on lossless and lossy test decks; at 1e-16 a 0 Hz mode showed as a resonance)
+MAX_BAND_RATIO = 1e12
+#: lowest band edge, Hz (the mirror of MAX_FREQUENCY_HZ; at 1e-200 Hz the damped search divides by 0)
+MIN_BAND_HZ = 1e-100
 
 
 def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float, *,
@@ -129,6 +135,15 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     if fmax_hz > MAX_FREQUENCY_HZ:
         raise AnalyzerError(f"resonance band: {fmax_hz:g} Hz is above the supported "
                             f"{MAX_FREQUENCY_HZ:g} Hz")
+    f_lo = fmin_hz if fmin_hz > 0 else LOW_EDGE * fmax_hz  # a given start is the band
+    if f_lo < MIN_BAND_HZ:
+        raise AnalyzerError(f"resonance band: {f_lo:g} Hz is below the supported {MIN_BAND_HZ:g} Hz")
+    if fmax_hz > MAX_BAND_RATIO * f_lo:
+        raise AnalyzerError(
+            f"resonance band {f_lo:g} .. {fmax_hz:g} Hz spans {math.log10(fmax_hz / f_lo):.3g} decades; "
+            f"one search resolves at most {math.log10(MAX_BAND_RATIO):.0f} (a natural frequency below "
+            "that fraction of the top is indistinguishable from 0 Hz in double precision): give a "
+            "higher start, or search the band in parts")
     if method not in ("auto", "general", "reciprocal"):
         raise ValueError(f"method must be 'auto', 'general' or 'reciprocal', got {method!r}")
     system = circuit if isinstance(circuit, MnaSystem) else None
@@ -147,7 +162,6 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
         # a reciprocal form certifies a regular pencil (independent constraints, a
         # nonsingular mass matrix and massless block): the graph checks suffice
         check(circuit, matrix=not (form is not None and form.certifies_regular))
-    f_lo = fmin_hz if fmin_hz > 0 else LOW_EDGE * fmax_hz  # a given start is the band
     if form is not None:
         result = ResonanceResult([], [], fmin_hz=f_lo, fmax_hz=fmax_hz)
         if form.n == 0:
