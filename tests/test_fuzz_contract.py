@@ -327,17 +327,24 @@ def fresh(sandbox: Path) -> Path:
 
 # ---- the contract ---------------------------------------------------------------------------
 
+#: band edges: mostly ordinary, some that no search resolves or argparse refuses
+EDGES = st.sampled_from([("1", "1e4")] * 8 + [("0", "1e4"), ("1", "1e10"), ("1e-30", "1e5"), ("1e-300", "1"),
+                                              ("5", "1"), ("1k", "1meg"), ("-1", "5"), ("nan", "1"),
+                                              ("1", "inf"), ("1", "1e400"), ("1e90", "1e101")])
+
+
 @SETTINGS
 @given(deck=netlist(), command=st.sampled_from(["sweep", "sweep", "resonances", "export-spice"]),
        output=st.sampled_from(OUT_FILES), plot=st.sampled_from(OUT_PNGS), restrict=st.booleans(),
-       as_json=st.booleans())
-def test_netlist_commands_keep_the_contract(sandbox, deck, command, output, plot, restrict, as_json):
+       as_json=st.booleans(), edges=EDGES)
+def test_netlist_commands_keep_the_contract(sandbox, deck, command, output, plot, restrict, as_json, edges):
     root = fresh(sandbox)
     (root / "deck.cir").write_bytes(deck)
     argv = [command, "deck.cir"]
     outputs: list[tuple[str, str]] = []
+    start, stop = edges
     if command == "sweep":
-        argv += ["--start", "1", "--stop", "1e4", "--points", "5", "--spacing", "lin", "--probe", "a"]
+        argv += [f"--start={start}", f"--stop={stop}", "--points", "5", "--spacing", "lin", "--probe", "a"]
         if output != "-":
             argv += ["-o", output]
         kind = "json" if output.endswith(".json") else "csv"
@@ -346,7 +353,7 @@ def test_netlist_commands_keep_the_contract(sandbox, deck, command, output, plot
             argv += ["--plot", plot]
             outputs.append((plot, "png"))
     elif command == "resonances":
-        argv += ["--start", "1", "--stop", "1e5"] + (["--json"] if as_json else [])
+        argv += [f"--start={start}", f"--stop={stop}"] + (["--json"] if as_json else [])
         if output != "-":
             argv += ["-o", output]
         outputs.append((output, "text"))
@@ -363,14 +370,15 @@ def test_netlist_commands_keep_the_contract(sandbox, deck, command, output, plot
 @SETTINGS
 @given(model=model_file(), command=st.sampled_from(["modes", "modes", "build", "response"]),
        output=st.sampled_from(OUT_FILES), plot=st.sampled_from(OUT_PNGS), restrict=st.booleans(),
-       method=st.sampled_from(["lumped", "analog", "exact"]))
-def test_model_commands_keep_the_contract(sandbox, model, command, output, plot, restrict, method):
+       method=st.sampled_from(["lumped", "analog", "exact"]),
+       max_cpm=st.sampled_from(["3000"] * 6 + ["1e10", "1e300", "inf", "0", "1e-3", "x"]))
+def test_model_commands_keep_the_contract(sandbox, model, command, output, plot, restrict, method, max_cpm):
     root = fresh(sandbox)
     (root / "model.toml").write_bytes(model)
     argv = [command, "model.toml"]
     outputs: list[tuple[str, str]] = []
     if command == "modes":
-        argv += ["--method", method, "--max-cpm", "3000"]
+        argv += ["--method", method, f"--max-cpm={max_cpm}"]
     elif command == "response":
         argv += ["--station", "2", "--points", "40"]
     else:

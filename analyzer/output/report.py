@@ -1,5 +1,8 @@
 """A self-contained HTML report of beam / sprung-mass models (``analyzer report``).
 
+:func:`report_files` renders it (name -> bytes); the command writes those through the one
+output writer.
+
 The report is a folder: ``index.html`` and the PNG figures beside it, readable
 offline (inline CSS, no scripts, no external resources). Per model:
 
@@ -443,31 +446,4 @@ def report_files(models: Sequence[tuple[Path, object, str]], *, n_modes: int = 8
     return files
 
 
-def build_report(models: Sequence[Path], target: Path, *, n_modes: int = 8,
-                 progress: Progress | None = None) -> Path:
-    """Write the report of ``models`` (TOML files) into the folder ``target``.
-
-    ``n_modes``: modes per table. ``progress`` receives one line per step.
-    Returns the path of ``index.html``. Raises :class:`AnalyzerError` (nothing
-    written) on bad input, and :class:`~analyzer.output.files.OutputError` for a
-    folder that holds files this report did not write.
-    """
-    from ..mechanics.modelfile import load_model
-    from .files import Outputs
-
-    out = Outputs(models)
-    folder = out.folder(target, adopt=adopt_legacy_report)
-    loaded = []
-    for p in models:  # every input checked before any work
-        reader = InputReader()
-        model = load_model(p, inputs=reader)
-        for f in reader.files:
-            out.protect(f.path)
-        loaded.append((Path(p), model, reader.read(p, confine=False).text))
-    for name, data in report_files(loaded, n_modes=n_modes, progress=progress).items():
-        folder.add(name, data)
-    out.commit()
-    return Path(target) / "index.html"
-
-
-__all__ = ["GENERATOR", "ReportError", "adopt_legacy_report", "build_report", "report_files"]
+__all__ = ["GENERATOR", "ReportError", "adopt_legacy_report", "report_files"]
