@@ -241,7 +241,8 @@ def test_build_drive_refuses_an_unbalance_and_a_missing_station(tmp_path, capsys
     msg = fails(capsys, ["build", m, "--drive", "9", "-o", out])
     assert msg.startswith(f"{m}: force[1]: drive station 9 carries an unbalance force") and not out.exists()
     msg = fails(capsys, ["build", m, "--drive", "0,13", "-o", out])
-    assert msg.startswith("--drive 0,13: station 13 does not exist") and not out.exists()
+    assert msg == f"{m}: --drive 0,13: station 13 does not exist; the model has stations 0..12"
+    assert not out.exists()
 
 
 def test_build_says_which_forces_it_leaves_out(tmp_path, capsys):

@@ -70,16 +70,17 @@ def test_lossy_resonance_json_carries_every_frequency(capsys):
     assert abs(s) / (2 * math.pi) == pytest.approx(f0, rel=1e-9)
 
 
-def test_sweep_of_a_model_file_names_the_command(capsys):
+def test_sweep_of_a_model_file_names_the_command(capsys, tmp_path):
     """Was: 'description: diode (D) elements are non-linear' (the TOML read as a netlist)."""
     path = MODELS / "gopher_uniform.toml"
     for cmd in ("sweep", "resonances", "export-spice"):
-        args = [cmd, str(path)] + (["-o", "/nonexistent/x.cir"] if cmd == "export-spice" else [])
+        args = [cmd, str(path)] + (["-o", str(tmp_path / "x.cir")] if cmd == "export-spice" else [])
         assert main(args) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1
         assert err.startswith(f"{path}: a model file (TOML), not a netlist: use `analyzer modes {path}`"), err
         assert "analyzer build" in err
+        assert not (tmp_path / "x.cir").exists()
 
 
 def test_csv_numbers_are_shortest_round_trip_without_negative_zero(tmp_path):

@@ -119,8 +119,10 @@ def test_bad_ac_line_is_located(tmp_path, capsys, ac, fragment):
     (["--start", "0", "--spacing", "oct"], "positive start frequency"),
 ])
 def test_bad_sweep_options(tmp_path, capsys, opts, fragment):
-    msg = fails(capsys, ["sweep", ROOT / "netlists" / "rlc_series.cir", *opts])
-    assert msg.startswith("sweep ") and fragment in msg
+    deck_path = ROOT / "netlists" / "rlc_series.cir"
+    msg = fails(capsys, ["sweep", deck_path, *opts])
+    # (issue 15: every message names the user's file; this one began "sweep ...")
+    assert msg.startswith(f"{deck_path}: sweep ") and fragment in msg
 
 
 def test_resonance_band_above_the_limit(capsys):
@@ -275,7 +277,7 @@ def test_numpy_runtime_warnings_stay_off_stderr(tmp_path, capsys, monkeypatch):
     with np.errstate(over="warn"), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         msg = fails(capsys, ["export-spice", "x.cir", "-o", tmp_path / "y.cir"])
-    assert msg == "the one line"
+    assert msg == "x.cir: the one line"  # (issue 15: a message without a place names the input)
     assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
 
 
@@ -366,7 +368,7 @@ def test_seeded_fuzz_of_shipped_decks(tmp_path, capsys):
             assert not any(out.iterdir()), text
 
 
-@pytest.mark.parametrize("line, msg", [("\x00 a 0 1", "unknown element '\\x00'"),
+@pytest.mark.parametrize("line, msg", [("\x00 a 0 1", "netlist holds a NUL byte (column 1): a binary file, not text"),
                                        (".fo\x1bo", "unsupported dot-command '.fo\\x1bo'")])
 def test_control_characters_stay_out_of_messages(tmp_path, capsys, line, msg):
     p = deck(tmp_path, f"t\nI1 0 a AC 1\nR1 a 0 1\n{line}\n")

@@ -17,8 +17,7 @@ import json
 import math
 import sys
 
-from ..output.files import emit, png_bytes, save_figure
-from .common import CliError, check_output_suffix
+from .common import CliError, CommandIO, add_restrict_includes, check_output_suffix
 
 #: largest --band POINTS (each point is one solve)
 MAX_BAND_POINTS = 100_000
@@ -100,13 +99,13 @@ def _frequencies(args):
 
 def cmd_forced(args) -> None:
     from ..mechanics.forced import forced_response, unit_label
-    from ..mechanics.modelfile import load_model
 
     check_output_suffix(args.output, (".csv", ".json"), "-o")
     check_output_suffix(args.plot, (".png",), "--plot")
     if args.json and args.output and not args.output.lower().endswith(".json"):
         raise CliError(f"--json and -o {args.output}: -o FILE.csv writes CSV; give one of them")
-    model = load_model(args.model)
+    files = CommandIO(args, [args.model])
+    model = files.model(args.model)
     forces = _forces(args, model)
     freqs = _frequencies(args)
     response = forced_response(model, freqs, forces=forces, method=args.method)
@@ -118,9 +117,7 @@ def cmd_forced(args) -> None:
         text = _csv(args, response)
     else:
         text = _text(args, response, unit)
-    emit(text, args.output)
-    if png is not None:
-        save_figure(png, args.plot)
+    files.commit(text, png)
 
 
 def _json(args, response) -> str:
@@ -206,6 +203,7 @@ def _text(args, response, unit: str) -> str:
 def _figure(args, response) -> bytes:
     from ..mechanics.forced import response_peaks
     from ..output.forced_plots import forced_figure
+    from ..output.plots import png_bytes
 
     model = response.model
     title = (f"{model.title}: forced {args.quantity} ({args.method})")
@@ -272,6 +270,7 @@ def add_parsers(sub) -> None:
     f.add_argument("--json", action="store_true", help="JSON on stdout")
     f.add_argument("-o", "--output", metavar="FILE", help="FILE.csv (long form) or FILE.json")
     f.add_argument("--plot", metavar="FILE.png", help="the amplitude profiles (the report's Figure 6)")
+    add_restrict_includes(f, "a table = CSV")
     f.set_defaults(func=cmd_forced)
 
 

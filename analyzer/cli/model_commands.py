@@ -6,20 +6,22 @@ import math
 import sys
 from pathlib import Path
 
-from ..output.files import emit, png_bytes, save_figure
 from ..output.formats import json_safe
-from .common import CliError, check_output_suffix, point_count, positive_int
+from .common import (
+    CliError, CommandIO, add_restrict_includes, check_output_suffix, point_count, positive_cpm,
+    positive_int,
+)
 
 
 def cmd_build(args) -> None:
     from ..mechanics.compile import compile_model
-    from ..mechanics.modelfile import load_model
     from ..circuit.netlist import write
 
     from ..circuit.frequencies import AcSpec
     from ..mechanics.solve import analog_band_hz
 
-    model = load_model(args.model)
+    io = CommandIO(args, [args.model])
+    model = io.model(args.model)
     drives = _drive_stations(args, model)
     # the .ac line spans the model's elastic modes, so the netlist sweeps as it is
     fmin, fmax = analog_band_hz(model)
@@ -32,7 +34,7 @@ def cmd_build(args) -> None:
             how = "give --drive STATIONS to write them" if drives is None else "not a --drive station"
             print(f"{args.model}: note: {', '.join(left)} not written as sources ({how}); "
                   "analyzer forced applies every force", file=sys.stderr)
-    emit(text, args.output)
+    io.commit(text)
 
 
 def _drive_stations(args, model) -> list[int] | None:
@@ -47,19 +49,19 @@ def _drive_stations(args, model) -> list[int] | None:
         except ValueError:
             raise CliError(f"--drive {args.drive}: {item.strip()!r} is not a station number") from None
         if not 0 <= s <= n:
-            raise CliError(f"--drive {args.drive}: station {s} does not exist; {args.model} has stations 0..{n}")
+            raise CliError(f"--drive {args.drive}: station {s} does not exist; the model has stations 0..{n}")
         out.append(s)
     return out
 
 
 def cmd_modes(args) -> None:
-    from ..mechanics.modelfile import load_model
     from ..mechanics.solve import solve_modes
 
     check_output_suffix(args.plot, (".png",), "--plot")
     if args.compare and not args.plot:
         raise CliError("--compare: overlays a second model on the --plot figure; give --plot FILE.png")
-    model = load_model(args.model)
+    io = CommandIO(args, [args.model] + ([args.compare] if args.compare else []))
+    model = io.model(args.model)
     conv = None
     if args.method == "converged":  # the levels too, for the output
         from ..mechanics.converged import converged_modes, warn_not_asymptotic
@@ -69,11 +71,9 @@ def cmd_modes(args) -> None:
         modes = conv.modes
     else:
         modes = solve_modes(model, method=args.method, max_cpm=args.max_cpm)
-    png = _modes_png(args, model, modes) if args.plot else None
+    png = _modes_png(args, model, modes, io) if args.plot else None
     text = _modes_json(args, model, modes, conv) if args.json else _modes_text(args, model, modes, conv)
-    emit(text, args.output)
-    if png is not None:
-        save_figure(png, args.plot)
+    io.commit(text, png)
 
 
 def _plural(n: int, word: str) -> str:
@@ -158,7 +158,7 @@ def _modes_text(args, model, modes, conv=None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _modes_png(args, model, modes) -> bytes:
+def _modes_png(args, model, modes, io: CommandIO) -> bytes:
     """The mode-shape figure of ``cmd_modes`` (first ``--plot-modes`` modes), as PNG bytes.
 
     ``--compare``: the second model is solved by the same method up to 1.3 × the
@@ -166,7 +166,6 @@ def _modes_png(args, model, modes) -> bytes:
     (:func:`analyzer.mechanics.shapes.match_modes`).
     """
     from ..output import plots
-    from ..mechanics.modelfile import load_model
     from ..mechanics.shapes import match_modes
     from ..mechanics.solve import solve_modes
 
@@ -178,7 +177,7 @@ def _modes_png(args, model, modes) -> bytes:
     compare_label = ""
     compare_stations: list[int] = []
     if args.compare:
-        other = load_model(args.compare)
+        other = io.model(args.compare)
         if other.beam.sections != model.beam.sections:
             raise CliError(f"--compare {args.compare}: has {other.beam.sections} sections, "
                            f"{args.model} has {model.beam.sections}; the shapes cannot be overlaid")
@@ -192,7 +191,7 @@ def _modes_png(args, model, modes) -> bytes:
         label=f"{Path(args.model).stem} ({args.method})",
         sprung_stations=[s.station for s in model.sprung_masses],
         compare=compare, compare_label=compare_label, compare_sprung_stations=compare_stations)
-    return png_bytes(fig)
+    return plots.png_bytes(fig)
 
 
 def _check_station(args, model) -> int:
@@ -203,11 +202,11 @@ def _check_station(args, model) -> int:
 
 
 def cmd_response(args) -> None:
-    from ..mechanics.modelfile import load_model
     from ..mechanics.receptance import response_curves
 
     check_output_suffix(args.plot, (".png",), "--plot")
-    model = load_model(args.model)
+    io = CommandIO(args, [args.model])
+    model = io.model(args.model)
     station = _check_station(args, model)
     if args.max_cpm is not None and not args.max_cpm > 0:
         raise CliError(f"--max-cpm {args.max_cpm:g}: must be positive")
@@ -240,15 +239,13 @@ def cmd_response(args) -> None:
         from ..output import plots
 
         if corr is not None:
-            png = png_bytes(plots.appendix_f_figure(
+            png = plots.png_bytes(plots.appendix_f_figure(
                 corr, title=f"{model.title}: Appendix F at station {station} (the report's Figure 13)"))
         else:
-            png = png_bytes(plots.response_figure(
+            png = plots.png_bytes(plots.response_figure(
                 curves, title=f"{model.title}: point receptance at station {station}"))
     text = _response_json(args, model, curves, corr) if args.json else _response_text(args, model, curves, corr)
-    emit(text, args.output)
-    if png is not None:
-        save_figure(png, args.plot)
+    io.commit(text, png)
 
 
 def _appendix_f_doc(corr) -> dict:
@@ -350,12 +347,14 @@ def _response_text(args, model, curves, corr=None) -> str:
 
 
 def cmd_report(args) -> None:
-    from ..output.report import build_report
+    from ..output.report import adopt_legacy_report, report_files
 
     def progress(message: str) -> None:
         print(f"report: {message}", file=sys.stderr, flush=True)
 
-    build_report([Path(p) for p in args.models], Path(args.output), n_modes=args.modes, progress=progress)
+    io = CommandIO(args, args.models, folder=adopt_legacy_report)
+    loaded = [(Path(p), io.model(p), io.text(p)) for p in args.models]  # every input before any work
+    io.commit(files=report_files(loaded, n_modes=args.modes, progress=progress))
     progress(f"wrote {Path(args.output) / 'index.html'}")
 
 
@@ -370,6 +369,7 @@ def add_parsers(sub) -> None:
                    help="drive these stations with the model's [[force]] entries there (current = "
                         "lambda*nu x force; a 1 A unit drive where the model has none) instead of the "
                         "default 1 A Idrive at station 0")
+    add_restrict_includes(b, "a table = CSV")
     b.set_defaults(func=cmd_build)
 
     m = sub.add_parser("modes", help="natural frequencies (cpm) and mode shapes of a model")
@@ -378,7 +378,8 @@ def add_parsers(sub) -> None:
                    help="analog (default): the circuit emulation; lumped: the same model as K - w^2 M; exact: "
                         "continuous theory (uniform beams); converged: the lumped model refined and "
                         "extrapolated, with error estimates")
-    m.add_argument("--max-cpm", type=float, default=None, help="highest frequency to list, cpm")
+    m.add_argument("--max-cpm", type=positive_cpm, default=None,
+                   help="highest frequency to list, cpm (method exact: at most 2,000 modes below it)")
     m.add_argument("--json", action="store_true")
     m.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
     m.add_argument("--plot", metavar="FILE.png", help="mode-shape figure, one panel per mode")
@@ -386,13 +387,14 @@ def add_parsers(sub) -> None:
                    help="draw the first K modes listed (default 8)")
     m.add_argument("--compare", metavar="OTHER.toml",
                    help="overlay a second model's modes on --plot, paired by shape (MAC)")
+    add_restrict_includes(m, "a table = CSV")
     m.set_defaults(func=cmd_modes)
 
     q = sub.add_parser("response", help="point receptance of the bare beam at a station (from the analog), "
                                         "sprung-mass receptances and their intersections")
     q.add_argument("model")
     q.add_argument("--station", type=int, required=True, metavar="N", help="station driven, 0..N")
-    q.add_argument("--max-cpm", type=float, default=None,
+    q.add_argument("--max-cpm", type=positive_cpm, default=None,
                    help="top of the frequency axis, cpm (default: past the 6th bare-beam mode and every f0)")
     q.add_argument("--points", type=point_count, default=2000, help="frequency points (default 2000)")
     q.add_argument("--json", action="store_true", help="JSON output: curves and intersections")
@@ -402,6 +404,7 @@ def add_parsers(sub) -> None:
     q.add_argument("--appendix-f", action="store_true",
                    help="the report's Appendix F: correct the analog's added-mode frequency with the exact "
                         "(or converged) bare-beam receptance; needs one sprung mass at the station")
+    add_restrict_includes(q, "a table = CSV")
     q.set_defaults(func=cmd_response)
 
     t = sub.add_parser("report", help="self-contained HTML report (index.html + PNG figures) of models")
@@ -410,4 +413,5 @@ def add_parsers(sub) -> None:
                    help="report folder (created; a previous analyzer report there is replaced)")
     t.add_argument("--modes", type=positive_int, default=8, metavar="K",
                    help="modes per table (default 8)")
+    add_restrict_includes(t, "a table = CSV")
     t.set_defaults(func=cmd_report)

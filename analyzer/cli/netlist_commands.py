@@ -5,10 +5,12 @@ import json
 import math
 import sys
 
-from ..errors import AnalyzerError
-from ..output.files import emit, png_bytes, save_figure, write_atomic
-from ..output.formats import csv_text, json_safe, voltage_json
-from .common import CliError, check_output_suffix, frequency, load_circuit, load_solvable, positive_int
+from ..errors import AnalyzerError, Location
+from ..output.formats import csv_text, resonances_json
+from .common import (
+    CliError, CommandIO, add_restrict_includes, check_output_suffix, frequency, load_circuit,
+    load_solvable, one_line, positive_int,
+)
 
 
 def _frequency_axis(args, circuit):
@@ -27,7 +29,8 @@ def _frequency_axis(args, circuit):
     except AnalyzerError as exc:
         if exc.location is not None:
             raise
-        raise CliError(f"sweep {spacing} {points} {start:g} .. {stop:g} Hz: {exc.message}") from None
+        raise CliError(f"sweep {spacing} {points} {start:g} .. {stop:g} Hz: {exc.message}",
+                       Location(args.netlist)) from None
 
 
 def _probes(args, circuit) -> list[str]:
@@ -53,7 +56,8 @@ def cmd_sweep(args) -> None:
 
     check_output_suffix(args.output, (".csv", ".json"), "-o")
     check_output_suffix(args.plot, (".png",), "--plot")
-    circuit, form = load_solvable(args.netlist)
+    io = CommandIO(args, [args.netlist])
+    circuit, form = load_solvable(io, args.netlist)
     freqs = _frequency_axis(args, circuit)
     probes = _probes(args, circuit)
     volts = sweep_voltages(circuit, freqs, probes, form=form)  # (F, P)
@@ -76,19 +80,18 @@ def cmd_sweep(args) -> None:
     if args.plot:
         from ..output import plots
         from ..analysis.resonance import find_resonances
+        from ..analysis.resonance.find import MAX_BAND_RATIO, MIN_BAND_HZ
 
         marks = None
-        if freqs.size > 1 and freqs[-1] > freqs[0]:
-            lo = max(freqs[0], 1e-12)
+        if freqs.size > 1 and freqs[-1] > freqs[0] and freqs[-1] > MIN_BAND_HZ * MAX_BAND_RATIO:
+            lo = max(freqs[0], freqs[-1] / MAX_BAND_RATIO)  # the part of the axis one search resolves
             marks = [r.frequency_hz for r in
                      find_resonances(circuit, lo, freqs[-1], form=form, check_topology=False).resonances]
         spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
-        fig = png_bytes(plots.sweep_figure(freqs, {p: volts[:, k] for k, p in enumerate(probes)},
-                                            title=circuit.title, log_x=spacing != "lin",
-                                            resonances=marks))
-    emit(text, args.output)
-    if fig is not None:
-        save_figure(fig, args.plot)
+        fig = plots.png_bytes(plots.sweep_figure(freqs, {p: volts[:, k] for k, p in enumerate(probes)},
+                                                  title=circuit.title, log_x=spacing != "lin",
+                                                  resonances=marks))
+    io.commit(text, fig)
 
 
 def _band(args, circuit) -> tuple[float, float]:
@@ -102,7 +105,12 @@ def _band(args, circuit) -> tuple[float, float]:
                        f"are searched in a band: give --start and --stop (Hz), e.g. --start {ac.fstart / 100:g} "
                        f"--stop {ac.fstart * 100:g}")
     if stop <= start:
-        raise CliError(f"the band needs start < stop, got {start:g} .. {stop:g} Hz")
+        given = [o for o, v in (("--start", args.start), ("--stop", args.stop)) if v is not None]
+        where = " and ".join(given) if given else ""
+        from_ac = len(given) < 2
+        what = (f"{where} {'with ' if where else ''}the .ac line" if from_ac else where).strip()
+        loc = ac.location if from_ac and ac is not None and ac.location is not None else Location(args.netlist)
+        raise CliError(f"the band needs start < stop, got {start:g} .. {stop:g} Hz (from {what})", loc)
     return start, stop
 
 
@@ -146,14 +154,15 @@ def _resonance_record(r, nu: float | None) -> dict:
 def cmd_resonances(args) -> None:
     from ..analysis.resonance import find_resonances
 
-    circuit, form = load_solvable(args.netlist)
+    io = CommandIO(args, [args.netlist])
+    circuit, form = load_solvable(io, args.netlist)
     if not _reactive(circuit):  # whatever the band: say so rather than ask for one
         print(f"{args.netlist}: note: no capacitor or inductor: the circuit stores no energy and has "
               "no natural frequencies at any frequency", file=sys.stderr)
         if args.json:
-            emit(json.dumps({"resonances": []}, indent=1) + "\n", args.output)
+            io.commit(json.dumps({"resonances": []}, indent=1) + "\n")
         else:
-            emit(f"{circuit.title or args.netlist}: 0 resonances (no capacitor or inductor)\n", args.output)
+            io.commit(f"{circuit.title or args.netlist}: 0 resonances (no capacitor or inductor)\n")
         return
     start, stop = _band(args, circuit)
     result = find_resonances(circuit, start, stop, form=form, check_topology=False)
@@ -162,16 +171,12 @@ def cmd_resonances(args) -> None:
               "(0 Hz modes are never resonances); give --start to search lower", file=sys.stderr)
         start = result.fmin_hz
     for w in result.warnings:
-        print(f"{args.netlist}: warning: {w}", file=sys.stderr)
+        print(one_line(f"{args.netlist}: warning: {w}", [args.netlist]), file=sys.stderr)
     nu = _mechanical_nu(circuit)
     if args.json:
-        doc = {"resonances": [
-            {**_resonance_record(r, nu),
-             "voltages": {n: voltage_json(v) for n, v in r.voltages.items()}}
-            for r in result.resonances]}
-        if nu is not None:
-            doc["mechanical"] = {"nu": nu, "note": "from the deck's '* analyzer:' line: cpm = 60 Hz / nu"}
-        emit(json.dumps(json_safe(doc), indent=1) + "\n", args.output)
+        extra = ({"mechanical": {"nu": nu, "note": "from the deck's '* analyzer:' line: cpm = 60 Hz / nu"}}
+                 if nu is not None else None)
+        io.commit(resonances_json(result.resonances, record=lambda r: _resonance_record(r, nu), extra=extra))
         return
     lossy = any(r.q is not None and r.q != float("inf") for r in result.resonances)
     title = (f"{circuit.title or args.netlist}: {_plural(len(result.resonances), 'resonance')} "
@@ -190,8 +195,9 @@ def cmd_resonances(args) -> None:
     else:
         head = f"{'#':>3}  {'frequency (Hz)':>18}" + (f"  {'cpm':>12}" if nu is not None else "")
     lines.append(head + "  excited")
+    driven = _driven(circuit)
     for i, r in enumerate(result.resonances, 1):
-        excited = "yes" if r.excited else "no (source at a node)"
+        excited = _excited_label(r, driven)
         if lossy:
             rec = _resonance_record(r, nu)
             # an undamped mode of a lossy circuit (a part no resistor reaches) has q None
@@ -205,20 +211,55 @@ def cmd_resonances(args) -> None:
         else:
             row = f"{i:>3}  {r.frequency_hz:18.10g}" + (f"  {60.0 * r.frequency_hz / nu:12.6f}" if nu else "")
         lines.append(f"{row}  {excited}")
-    if args.voltages:
+    head_text = "\n".join(lines) + "\n"
+    if not args.voltages:
+        io.commit(head_text)
+        return
+
+    def chunks():  # one mode at a time: 500,000 nodes × 20 modes are 10 million lines
+        yield head_text
         for i, r in enumerate(result.resonances, 1):
-            lines.append(f"\nmode {i} at {r.frequency_hz:.10g} Hz: node voltages")
-            for n, v in r.voltages.items():
-                v = complex(v)
-                lines.append(f"  {n:>12}  {v.real:+.6f}" + (f"{v.imag:+.6f}j" if v.imag else ""))
-    emit("\n".join(lines) + "\n", args.output)
+            names = list(r.voltages)
+            v = r.voltage_array()
+            if v.dtype.kind == "c":
+                body = "".join(f"  {n:>12}  {x.real:+.6f}" + (f"{x.imag:+.6f}j" if x.imag else "") + "\n"
+                               for n, x in zip(names, v.tolist()))
+            else:
+                body = "".join(f"  {n:>12}  {x:+.6f}\n" for n, x in zip(names, v.tolist()))
+            yield f"\nmode {i} at {r.frequency_hz:.10g} Hz: node voltages\n" + body
+
+    io.commit(chunks())
+
+
+def _driven(circuit) -> bool:
+    """The circuit has an independent source with a non-zero AC value."""
+    from ..circuit.elements import CurrentSource, VoltageSource
+
+    return any(isinstance(e, (VoltageSource, CurrentSource)) and e.ac != 0 for e in circuit)
+
+
+def _excited_label(r, driven: bool) -> str:
+    """Why a mode is (not) excited, in the words of the warnings ``find_resonances``
+    gives: a mode the sources drive (participation ≥ PARTICIPATION_WARN) without a
+    response peak is warned about as "masked by a neighbour or heavily damped" (a Q
+    near critical damping), never "source at a node"."""
+    from ..analysis.resonance.find import PARTICIPATION_WARN
+
+    if r.excited:
+        return "yes"
+    if not driven:
+        return "no (no AC source)"
+    if r.participation >= PARTICIPATION_WARN:
+        return "no (driven, but no response peak)"
+    return "no (source at a node)"
 
 
 def cmd_export_spice(args) -> None:
     from ..circuit.spice import export_ngspice
 
-    circuit = load_circuit(args.netlist)
-    write_atomic(args.output, export_ngspice(circuit))
+    io = CommandIO(args, [args.netlist])
+    circuit = load_circuit(io, args.netlist)
+    io.commit(export_ngspice(circuit))
 
 
 def add_parsers(sub) -> None:
@@ -232,6 +273,7 @@ def add_parsers(sub) -> None:
     s.add_argument("--probe", action="append", metavar="NODE", help="node to report (repeatable; default all)")
     s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.json (default: CSV on stdout)")
     s.add_argument("--plot", metavar="FILE.png", help="magnitude/phase plot")
+    add_restrict_includes(s, ".include files")
     s.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser("resonances", help="every resonance of a netlist in a band, with its mode voltages")
@@ -241,9 +283,11 @@ def add_parsers(sub) -> None:
     r.add_argument("--json", action="store_true", help="JSON output")
     r.add_argument("--voltages", action="store_true", help="also print each mode's node voltages")
     r.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
+    add_restrict_includes(r, ".include files")
     r.set_defaults(func=cmd_resonances)
 
     e = sub.add_parser("export-spice", help="write a deck that ngspice runs unchanged")
     e.add_argument("netlist")
     e.add_argument("-o", "--output", metavar="DECK", required=True)
+    add_restrict_includes(e, ".include files")
     e.set_defaults(func=cmd_export_spice)

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import AnalyzerError
-from .common import CliError, check_output_suffix, positive_int
+from .common import CliError, CommandIO, add_restrict_includes, check_output_suffix, positive_int
 
 #: the library's key at the start of a message → the option that gave it
 _OPTIONS = {"design": "--design", "samples": "--samples", "max_cpm": "--max-cpm", "method": "--method",
@@ -76,7 +76,6 @@ def _option_error(exc: AnalyzerError, args, vary: list[tuple[str, str]]) -> Anal
 
 
 def cmd_study(args) -> None:
-    from ..mechanics.modelfile import load_model
     from ..mechanics.study.engine import prepare
     from ..output.study_files import TableWriter
 
@@ -86,7 +85,8 @@ def cmd_study(args) -> None:
         from ..output.study_files import import_pyarrow
 
         import_pyarrow()
-    model = load_model(args.model)
+    io = CommandIO(args, [args.model])
+    model = io.model(args.model)
     vary = [_vary(v) for v in args.vary]
     if args.design == "lhs" and args.samples is None:
         raise CliError("--design lhs: give --samples N")
@@ -102,6 +102,7 @@ def cmd_study(args) -> None:
                 print(f"{args.model}: note: --vary {path}: the count {spec.count} is not used by the lhs design "
                       f"(--samples {args.samples} points over {spec.start:g}..{spec.stop:g})", file=sys.stderr)
     plot = _PlotData(study) if args.plot else None
+    # the table streams into a scratch file; the output writer commits it with the figure
     writer = TableWriter(args.output, study.columns) if (args.output or not args.plot) else None
     progress = Progress()
     try:
@@ -112,19 +113,14 @@ def cmd_study(args) -> None:
                 plot.add(chunk)
         progress.close()
         png = plot.render(model, args) if plot is not None else None
-        if writer is not None:
-            writer.commit(study.metadata)
-            writer = None
+        table = writer.finish(study.metadata) if writer is not None else None
+        io.commit(table, png)
     except AnalyzerError as exc:
         progress.close()
         raise _option_error(exc, args, vary) from None
     finally:
         if writer is not None:
-            writer.abort()
-    if png is not None:
-        from ..output.files import save_figure
-
-        save_figure(png, args.plot)
+            writer.close()
     _summary(args, study.metadata)
 
 
@@ -173,7 +169,7 @@ class _PlotData:
         import numpy as np
 
         from ..output import study_plots
-        from ..output.files import png_bytes
+        from ..output.plots import png_bytes
 
         data = {k: np.concatenate([p[k] for p in self.parts]) for k in self.parts[0]} if self.parts else {}
         if not data or data["config"].size == 0:
@@ -224,4 +220,5 @@ def add_parsers(sub) -> None:
                    help="configurations cross-checked by the other method (at least 3, default 3)")
     s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.parquet (default: CSV on stdout)")
     s.add_argument("--plot", metavar="FILE.png", help="the veering diagram")
+    add_restrict_includes(s, "a table = CSV")
     s.set_defaults(func=cmd_study)

@@ -1,5 +1,9 @@
-"""Text formats shared by the commands: CSV of float tables, JSON-safe values."""
+"""Text formats shared by the commands: CSV of float tables, JSON-safe values, the
+resonance list as streamed JSON."""
 from __future__ import annotations
+
+import json
+from typing import Callable, Iterator
 
 
 def fmt_float(x: float) -> str:
@@ -28,3 +32,49 @@ def json_safe(obj):
     if isinstance(obj, list):
         return [json_safe(v) for v in obj]
     return obj
+
+
+def _json_number(x: float) -> str:
+    return repr(x) if x - x == 0.0 else json.dumps(x)  # (json's NaN / Infinity)
+
+
+def resonances_json(resonances, record: Callable | None = None, extra: dict | None = None) -> Iterator[str]:
+    """``json.dumps(json_safe({"resonances": [...], **extra}), indent=1) + "\\n"`` of the
+    modes, byte for byte, produced one mode at a time from the voltage arrays: 1,000,000
+    nodes × 20 modes never become 20 million Python objects at once.
+
+    Each mode is ``record(r)`` (default: frequency, Q when finite, excited) followed by
+    its node voltages (a float, or ``{"re", "im"}``); ``extra`` adds top-level keys after
+    the list."""
+    def dump(obj, depth: int) -> str:  # json.dumps(indent=1) of obj nested ``depth`` deep
+        return json.dumps(json_safe(obj), indent=1).replace("\n", "\n" + " " * depth)
+
+    def tail() -> str:
+        return "".join(f",\n {json.dumps(k)}: {dump(v, 1)}" for k, v in (extra or {}).items())
+
+    if not resonances:
+        yield '{\n "resonances": []' + tail() + "\n}\n"
+        return
+    yield '{\n "resonances": ['
+    keys: list[str] | None = None
+    for i, r in enumerate(resonances):
+        head = record(r) if record is not None else {
+            "frequency_hz": r.frequency_hz,
+            **({"q": r.q} if r.q is not None and r.q != float("inf") else {}),
+            "excited": r.excited}
+        fields = "".join(f"\n   {json.dumps(k)}: {dump(v, 3)}," for k, v in head.items())
+        names = list(r.voltages)
+        if keys is None or len(keys) != len(names):
+            keys = [json.dumps(n) for n in names]
+        v = r.voltage_array()
+        if not names:
+            body = ' {}'
+        elif v.dtype.kind == "c":
+            body = " {" + ",".join(
+                f"\n    {k}: {_json_number(x.real)}" if x.imag == 0 else
+                f"\n    {k}: {{\n     \"re\": {_json_number(x.real)},\n     \"im\": {_json_number(x.imag)}\n    }}"
+                for k, x in zip(keys, v.tolist())) + "\n   }"
+        else:
+            body = " {" + ",".join(f"\n    {k}: {_json_number(x)}" for k, x in zip(keys, v.tolist())) + "\n   }"
+        yield ("," if i else "") + "\n  {" + fields + '\n   "voltages":' + body + "\n  }"
+    yield "\n ]" + tail() + "\n}\n"

@@ -8,7 +8,6 @@ peak amplitudes and the amplitude-profile figure (the TMB report's Figure 6).
 """
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -19,15 +18,17 @@ UNITS = "mils"
 BAND_POINTS = 400
 
 
-def forced_section(k: int, slug: str, model, modes: list, out: Path, say: Callable[[str], None],
+def forced_section(k: int, slug: str, model, modes: list, files: dict[str, bytes], say: Callable[[str], None],
                    table: Callable[..., str], figure: Callable[[str, str], str]) -> str:
-    """HTML of the section (heading, notes, table, figure); writes the figure into ``out``.
+    """HTML of the section (heading, notes, table, figure); the figure is added to
+    ``files`` (name -> PNG bytes).
 
     ``modes``: the modes table's lumped modes (their frequencies are used without an rpm
     list); ``table``, ``figure``: the report's table and figure helpers (they escape).
     """
     from ..mechanics.forced import forced_response, response_peaks, sprung_names
     from .forced_plots import forced_figure
+    from .plots import png_bytes
 
     band = False
     if model.forced_rpm:
@@ -79,10 +80,7 @@ def forced_section(k: int, slug: str, model, modes: list, out: Path, say: Callab
                         title=f"{model.title}: forced displacement (lumped)", band=band,
                         natural_cpm=natural, natural_label="natural frequency (lumped)",
                         profiles=list(shown))
-    import matplotlib.pyplot as plt
-
-    fig.savefig(out / name, format="png")
-    plt.close(fig)
+    files[name] = png_bytes(fig)
     html.append(figure(name, "Amplitude profiles along the hull (the TMB report's Figure 6): the in-phase "
                              "profile, its envelope ±|y|, nodes, force stations and sprung masses"))
     return "\n".join(html)

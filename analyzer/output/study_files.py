@@ -1,6 +1,8 @@
-"""Streamed study tables: CSV or Parquet written chunk by chunk into a temporary file in the
-target's folder, renamed onto the target only when the study has succeeded (a failed or
-interrupted study leaves no half-written table).
+"""Streamed study tables: CSV or Parquet written chunk by chunk into a scratch file (in the
+target's folder, or the temporary folder for standard output); once the study has succeeded
+its chunks are the content the command commits through the one output writer
+(:mod:`analyzer.output.files`: checks, permissions, links, inputs protected). A failed or
+interrupted study leaves no half-written table.
 
 Columns are numpy arrays: integers, booleans and floats; ``nodes`` (−1: the hull at rest,
 no node count) is written as an empty CSV field / a Parquet null. Floats are written in
@@ -12,10 +14,9 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import tempfile
 from pathlib import Path
-from typing import IO
+from typing import Iterator
 
 import numpy as np
 
@@ -28,18 +29,11 @@ METADATA_KEY = "analyzer.study"
 SUFFIXES = (".csv", ".parquet")
 
 
-def _temp_beside(path: str) -> tuple[int, str]:
-    target = Path(path)
-    if target.is_dir():
-        raise OutputError(f"{path}: is a directory")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(f"{path}: directory {str(parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # as an ordinary new file (mkstemp's are private)
-    return fd, tmp
+def _scratch_beside(path: str | None) -> tuple[int, str]:
+    """A private scratch file in the folder of ``path`` (the system's temporary folder
+    for standard output): the same file system as the target, so its size is known to fit."""
+    folder = tempfile.gettempdir() if path is None else (os.path.dirname(os.path.abspath(path)) or ".")
+    return tempfile.mkstemp(prefix=".analyzer-study-", dir=folder)
 
 
 #: columns with a new value on (nearly) every row: formatted value by value
@@ -71,30 +65,27 @@ def csv_lines(columns: list[str], data: dict) -> str:
 
 
 class TableWriter:
-    """``write(data)`` per chunk, then ``commit(metadata)`` (rename onto the target) or
-    ``abort()``. ``path`` ``None``: CSV to stdout (nothing to rename)."""
+    """``write(data)`` per chunk, then ``finish(metadata)``: the table's bytes, as chunks read
+    from the scratch file (content for :meth:`~analyzer.output.files.FileTarget.set`);
+    ``close()`` removes the scratch file (always call it). ``path`` ``None``: CSV (for
+    standard output)."""
 
-    def __init__(self, path: str | None, columns: list[str], stream: IO[str] | None = None):
+    def __init__(self, path: str | None, columns: list[str]):
         self.path = path
         self.columns = list(columns)
         self.kind = "csv" if path is None or Path(path).suffix.lower() == ".csv" else "parquet"
         if path is not None and Path(path).suffix.lower() not in SUFFIXES:
-            raise OutputError(f"{path}: a study table is .csv or .parquet")
-        self._tmp = None
+            raise OutputError(path, "a study table is .csv or .parquet")
         self._fh = None
         self._pq = None
         if self.kind == "parquet":
             self._pa, self._pqmod = import_pyarrow()
-        if path is None:
-            self._fh = stream or sys.stdout
-        else:
-            fd, self._tmp = _temp_beside(path)
-            if self.kind == "csv":
-                self._fh = os.fdopen(fd, "w", newline="")
-            else:
-                os.close(fd)
+        fd, self._tmp = _scratch_beside(path)
         if self.kind == "csv":
+            self._fh = os.fdopen(fd, "w", newline="")
             self._fh.write(",".join(self.columns) + "\n")
+        else:
+            os.close(fd)
 
     def write(self, data: dict) -> None:
         if self.kind == "csv":
@@ -116,12 +107,11 @@ class TableWriter:
                 arrays.append(pa.array(v))
         return pa.table(arrays, names=self.columns)
 
-    def commit(self, metadata: dict | None = None) -> None:
+    def finish(self, metadata: dict | None = None) -> Iterator[bytes]:
+        """Complete the table; its content, read in 1 MiB chunks at commit."""
         if self.kind == "csv":
-            if self._tmp is None:
-                self._fh.flush()
-                return
             self._fh.close()
+            self._fh = None
         else:
             if self._pq is None:  # no rows at all: an empty table with the schema
                 empty = {c: np.zeros(0, dtype=bool if c == "added" else
@@ -131,19 +121,26 @@ class TableWriter:
             if metadata is not None:
                 self._pq.add_key_value_metadata({METADATA_KEY: json.dumps(json_safe(metadata))})
             self._pq.close()
-        os.replace(self._tmp, self.path)
-        self._tmp = None
+            self._pq = None
+        return self._chunks(self._tmp)
 
-    def abort(self) -> None:
+    @staticmethod
+    def _chunks(path: str) -> Iterator[bytes]:
+        with open(path, "rb") as fh:
+            while chunk := fh.read(1 << 20):
+                yield chunk
+
+    def close(self) -> None:
+        """Remove the scratch file (after the commit, or on failure)."""
         try:
             if self._pq is not None:
                 self._pq.close()
-            if self._fh is not None and self._tmp is not None:
+            if self._fh is not None:
                 self._fh.close()
         finally:
             if self._tmp is not None and os.path.exists(self._tmp):
                 os.unlink(self._tmp)
-            self._tmp = None
+            self._tmp = self._pq = self._fh = None
 
 
 def import_pyarrow():
@@ -151,7 +148,7 @@ def import_pyarrow():
         import pyarrow
         import pyarrow.parquet
     except ImportError:
-        raise OutputError("Parquet output needs pyarrow (pip install 'analyzer[study]'); or write .csv") from None
+        raise OutputError("-o", "Parquet output needs pyarrow (pip install 'analyzer[study]'); or write .csv") from None
     return pyarrow, pyarrow.parquet
 
 
@@ -161,5 +158,5 @@ def read_metadata(path: str) -> dict:
     meta = pq.read_metadata(path).metadata or {}
     raw = meta.get(METADATA_KEY.encode())
     if raw is None:
-        raise OutputError(f"{path}: no {METADATA_KEY} metadata (not written by analyzer study)")
+        raise OutputError(path, f"no {METADATA_KEY} metadata (not written by analyzer study)")
     return json.loads(raw)

@@ -24,6 +24,21 @@ def parse_value(token: str) -> float:
     value = plain_float(token)  # the common case, exactly as the grammar below reads it
     if value is not None:
         return value
+    value = _SUFFIXED.get(token)
+    if value is None:
+        value = _suffixed_value(token)
+        if len(_SUFFIXED) < _SUFFIXED_MAX and len(token) <= 32:
+            _SUFFIXED[token] = value
+    return value
+
+
+#: values of suffixed tokens already read ("1u", "10meg"): a generated deck repeats a few
+#: of them a million times (a quarter of its parse); short tokens only, errors never
+_SUFFIXED: dict[str, float] = {}
+_SUFFIXED_MAX = 1 << 16
+
+
+def _suffixed_value(token: str) -> float:
     text = token.strip()
     sign = 1.0
     if text[:1] in ("+", "-"):
@@ -195,3 +210,17 @@ def _lines(text: str) -> list[str]:
     if lines and lines[-1] == "":
         lines.pop()
     return lines
+
+
+def _iter_lines(text: str, chunk: int = 1 << 20):
+    """:func:`_lines`, split a megabyte at a time: a file of millions of short (or
+    comment) lines never becomes one list of them all."""
+    pos, n = 0, len(text)
+    while pos < n:
+        end = text.find("\n", pos + chunk) if pos + chunk < n else -1
+        stop = n if end < 0 else end + 1  # after a "\n": a "\r\n" is never cut in two
+        lines = _NEWLINE_RE.split(text[pos:stop])
+        if lines[-1] == "":
+            lines.pop()
+        yield from lines
+        pos = stop

@@ -3,21 +3,25 @@ from __future__ import annotations
 
 import gc
 import os
-from pathlib import Path
 
-from ...errors import Location, NetlistError
+from ...errors import NetlistError
+from ...inputs import InputError, InputReader
 from ..builder import Circuit
 from .flatten import _Builder
-from .reader import _Reader
+from .reader import MAX_LINES, _Reader
 from .scope import _Ctx
-from .subckt import _collect
+from .subckt import MAX_ELEMENTS, _collect, check_element_budget
 
 
-def parse(text: str, filename: str | None = None) -> Circuit:
+def parse(text: str, filename: str | None = None, *, inputs: InputReader | None = None,
+          max_elements: int = MAX_ELEMENTS, max_lines: int = MAX_LINES) -> Circuit:
     """Parse netlist ``text`` into a flat :class:`Circuit`.
 
     ``filename`` is used in error locations and as the base directory for
-    ``.include``. Raises :class:`NetlistError` with ``Location(file, line)``.
+    ``.include``. ``inputs`` reads the included files (its path policy, size caps and
+    cache; its ``files`` then list them); ``max_elements`` bounds the flattened circuit
+    (checked before any subcircuit is expanded) and ``max_lines`` the logical lines with
+    includes expanded. Raises :class:`NetlistError` with ``Location(file, line)``.
     Comment lines ``* analyzer: ...`` (written by ``analyzer build``) are kept in
     ``Circuit.notes``; every other comment is dropped.
     """
@@ -25,15 +29,16 @@ def parse(text: str, filename: str | None = None) -> Circuit:
     # cyclic garbage collector would only rescan them again and again (about a
     # quarter of the time for a 6,000-line deck, and a growing share for larger
     # ones), so it is paused meanwhile; whatever cycles the parse leaves (e.g. from
-    # an error) are collected once it is resumed.
+    # an error) are collected by a later full collection.
     paused = gc.isenabled()
     if paused:
         gc.disable()
     try:
-        reader = _Reader()
+        reader = _Reader(inputs, max_lines)
         stack = (os.path.realpath(filename),) if filename else ()
         title = reader.read(text, filename, has_title=True, stack=stack)
         top, _ = _collect(reader.lines, 0, None, None)
+        check_element_budget(top, max_elements)
         circuit = Circuit(title)
         circuit.notes.extend(reader.notes)  # the `* analyzer:` lines (data for the commands)
         builder = _Builder(circuit)
@@ -41,17 +46,26 @@ def parse(text: str, filename: str | None = None) -> Circuit:
         circuit.resolve_references()
     finally:
         if paused:
+            # Its objects are all young: left there, the collector would scan them at the
+            # next young collection, again in the middle generation, and again in a full
+            # one (about 3 s for a 1,000,000-element deck). Frozen and unfrozen they go
+            # straight to the oldest generation, scanned only by the next full collection.
+            gc.freeze()
+            gc.unfreeze()
             gc.enable()
     return circuit
 
 
-def parse_file(path: str | os.PathLike[str]) -> Circuit:
-    """Read and parse a netlist file (UTF-8)."""
+def parse_file(path: str | os.PathLike[str], *, inputs: InputReader | None = None,
+               max_elements: int = MAX_ELEMENTS) -> Circuit:
+    """Read and parse a netlist file: UTF-8 (UTF-16/32 and binary files are refused
+    naming what they are), a regular file of at most
+    :data:`~analyzer.inputs.MAX_INPUT_BYTES`. ``inputs``: see :func:`parse`; the file
+    named here is read through it too, outside its path policy."""
     name = os.fspath(path)
+    inputs = inputs if inputs is not None else InputReader()
     try:
-        text = Path(name).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise NetlistError(f"cannot read netlist: {exc.strerror or exc}", Location(name)) from None
-    except UnicodeDecodeError as exc:
-        raise NetlistError(f"netlist is not UTF-8 text: {exc}", Location(name)) from None
-    return parse(text, filename=name)
+        text = inputs.read(name, what="netlist", confine=False).text
+    except InputError as exc:
+        raise NetlistError(exc.message, exc.location) from None
+    return parse(text, filename=name, inputs=inputs, max_elements=max_elements)
