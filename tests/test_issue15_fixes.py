@@ -42,7 +42,7 @@ def test_the_cli_reports_the_band_it_was_given(tmp_path, capsys):
     p.write_text(f"tank\nI1 0 a AC 1\nL1 a 0 {L!r}\nC1 a 0 {C!r}\n")
     assert main(["resonances", str(p), "--start", "1", "--stop", "1e10"]) == 0
     out, err = capsys.readouterr()
-    assert out.splitlines()[0] == "tank: 1 resonances in 1 .. 1e+10 Hz" and err == ""
+    assert out.splitlines()[0] == "tank: 1 resonance in 1 .. 1e+10 Hz" and err == ""
 
 
 CASCADES = {
@@ -228,7 +228,7 @@ def test_the_excited_label_agrees_with_the_warnings(tmp_path, capsys, r):
     assert len(rows) == 1 and float(rows[0].split()[1]) == pytest.approx(f, rel=1e-9)
     assert float(rows[0].split()[2]) == pytest.approx(q, rel=1e-5)
     warned = "show no response peak" in err and f"{f:.10g} Hz" in err
-    label = rows[0].split(None, 3)[3]
+    label = rows[0].split(None, 6)[6]  # (#, fd, Q, zeta, f0, peak, excited)
     assert label == ("no (driven, but no response peak)" if warned else "yes")
     if q > 1.0:  # a clear peak
         assert label == "yes" and err == ""
