@@ -143,14 +143,19 @@ def load_solvable(io: CommandIO, path: str):
     return circuit, form
 
 
-def positive_int(text: str) -> int:
+def int_at_least(text: str, minimum: int) -> int:
+    """An integer argument >= ``minimum`` (argparse's type error otherwise)."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1: {text!r}")
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"must be at least {minimum}: {text!r}")
     return value
+
+
+def positive_int(text: str) -> int:
+    return int_at_least(text, 1)
 
 
 def point_count(text: str) -> int:

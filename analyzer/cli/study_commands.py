@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import AnalyzerError
-from .common import CliError, CommandIO, add_restrict_includes, check_output_suffix, positive_int
+from .common import CliError, CommandIO, add_restrict_includes, check_output_suffix, int_at_least, positive_int
 
 #: the library's key at the start of a message → the option that gave it
 _OPTIONS = {"design": "--design", "samples": "--samples", "max_cpm": "--max-cpm", "method": "--method",
@@ -183,15 +183,7 @@ class _PlotData:
 
 
 def _seed(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0: {text!r}")
-    return value
+    return int_at_least(text, 0)
 
 
 def add_parsers(sub) -> None:

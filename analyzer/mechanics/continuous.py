@@ -197,7 +197,7 @@ def timoshenko_modes(
     if sample_x is None:
         sample_x = np.linspace(0.0, length, 21)
     sample_x = np.asarray(sample_x, dtype=float)
-    from .exact import MAX_EXACT_MODES, _too_many
+    from .exact import MAX_EXACT_MODES, _too_many, check_exact_band
 
     if n_modes is not None and n_modes > MAX_EXACT_MODES:
         raise ModelError(f"method exact: {n_modes:,} modes asked for; at most {MAX_EXACT_MODES:,} "
@@ -205,12 +205,7 @@ def timoshenko_modes(
     count_mesh = _Mesh(beam, attachments, np.zeros(0))
     if omega_max is not None:
         top = float(omega_max)
-        # Euler-Bernoulli's count below ω (β·l/π) is at most the Timoshenko beam's (shear and
-        # rotary inertia lower every frequency): refused before a count that 1e300 rad/s overflows
-        beam_modes = length * math.sqrt(top) * (beam.mu / beam.EI) ** 0.25 / math.pi
-        if beam_modes - len(attachments) - 2 > MAX_EXACT_MODES:
-            shown = f"{beam_modes:,.0f}" if beam_modes < 1e9 else f"{beam_modes:.3g}"
-            raise ModelError(_too_many(f"about {shown}", top))
+        check_exact_band(beam.EI, beam.mu, length, len(attachments), top)
         c_top = count_mesh.count(top)
         n = c_top - 2 if n_modes is None else min(int(n_modes), c_top - 2)
         if n > MAX_EXACT_MODES:

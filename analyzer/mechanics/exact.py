@@ -404,10 +404,7 @@ def exact_modes(
         # free-free modes below ω: about β·l/π with β = (ω²μ/EI)^(1/4), and each sprung
         # mass adds at most one; checked before the count, which cannot be evaluated
         # at every ω (1e300 rad/s overflows)
-        beam_modes = length * math.sqrt(omega_max) * (mu / EI) ** 0.25 / math.pi
-        if beam_modes - len(attachments) - 2 > MAX_EXACT_MODES:
-            shown = f"{beam_modes:,.0f}" if beam_modes < 1e9 else f"{beam_modes:.3g}"
-            raise ModelError(_too_many(f"about {shown}", omega_max))
+        check_exact_band(EI, mu, length, len(attachments), omega_max)
         count = mesh.count(omega_max) - 2
         n = count if n_modes is None else min(n_modes, count)
         if n > MAX_EXACT_MODES:
@@ -431,6 +428,17 @@ def exact_modes(
         modes.append(make_mode(w, shape, sprung, "exact",
                                sprung_energy_fraction=mesh.sprung_energy_fraction(w, v)))
     return modes
+
+
+def check_exact_band(EI: float, mu: float, length: float, n_attachments: int, omega_max: float) -> None:
+    """Refuse a band holding more than :data:`MAX_EXACT_MODES` modes, from the
+    Euler–Bernoulli estimate β·l/π of the free-free modes below ``omega_max`` (rad/s),
+    less the one each sprung mass may add: a lower bound of the count (shear and rotary
+    inertia only lower the frequencies), checked before a count that 1e300 rad/s overflows."""
+    beam_modes = length * math.sqrt(omega_max) * (mu / EI) ** 0.25 / math.pi
+    if beam_modes - n_attachments - 2 > MAX_EXACT_MODES:
+        shown = f"{beam_modes:,.0f}" if beam_modes < 1e9 else f"{beam_modes:.3g}"
+        raise ModelError(_too_many(f"about {shown}", omega_max))
 
 
 def _too_many(count: str, omega_max: float) -> str:
