@@ -76,14 +76,16 @@ def main(argv=None) -> int:
     from analyzer.topology import check
 
     circuit = parse_file(a.netlist)
-    check(circuit, numerical=False)  # checks 1-4 (graph, cut-sets, structural rank)
+    check(circuit, matrix=False)  # checks 1-3 (references, floating parts, cut-sets)
     freqs = circuit.ac.frequencies()
     probes = [canonical_node(p) for p in a.probe]
     form = None
+    certified = False  # a reciprocal form with independent constraints proves the pencil regular
     if circuit.is_lossless():
         from analyzer.reciprocal import reciprocal_form
 
         form = reciprocal_form(circuit)
+        certified = form is not None and form.certifies_regular
         if form is not None and form._hbw > LADDER_BAND and form.n + form.n_l > 120:
             form = None  # not a ladder: a banded LU of half-bandwidth 58 (lc30) costs 10 ms a point
     info = {}
@@ -95,8 +97,12 @@ def main(argv=None) -> int:
 
         system = MnaSystem.assemble(circuit)
         rows = np.array([system.index(p) for p in probes])
+        if not certified:
+            from analyzer.topology import _check_structural
+
+            _check_structural(system)  # check 4, structural rank (as today for these)
         plan = SweepPlan(system.G, system.C, system.b, rows)
-        if not regular_in_plan_order(system, plan):
+        if not certified and not regular_in_plan_order(system, plan):
             check(circuit)  # the full check 5: raises its diagnostic for a singular pencil
         st = SweepStats()
         w = 2 * np.pi * freqs
