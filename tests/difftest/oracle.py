@@ -32,7 +32,10 @@ CHECK_HZ = np.geomspace(13.7, 7.3e6, 9)
 
 @dataclass
 class Mna:
-    """Dense ``G``, ``C`` (N, N) real, ``b`` (N,) complex; ``index`` node → row."""
+    """Dense ``G``, ``C`` (N, N) real, ``b`` (N,) complex, stamped in extended precision
+    (``np.longdouble``: a node's C1 + C2 is not rounded to double, which alone moves
+    the solution by κ·1e-16 — the oracle must solve the circuit, not a rounded copy);
+    ``index`` node → row. :meth:`matrix` is the double-precision A(jω)."""
 
     G: np.ndarray
     C: np.ndarray
@@ -41,7 +44,7 @@ class Mna:
     nodes: list[str]
 
     def matrix(self, omega: float) -> np.ndarray:
-        return self.G + (1j * omega) * self.C
+        return self.G.astype(float) + (1j * omega) * self.C.astype(float)
 
 
 def assemble(elements: list[Elem], nodes: list[str] | None = None) -> Mna:
@@ -59,9 +62,9 @@ def assemble(elements: list[Elem], nodes: list[str] | None = None) -> Mna:
         if e.kind in "VLEHN":
             branch[e.name.lower()] = len(nodes) + len(branch)
     n = len(nodes) + len(branch)
-    G = np.zeros((n, n))
-    C = np.zeros((n, n))
-    b = np.zeros(n, dtype=complex)
+    G = np.zeros((n, n), dtype=np.longdouble)
+    C = np.zeros((n, n), dtype=np.longdouble)
+    b = np.zeros(n, dtype=np.clongdouble)
     ind = {e.name.lower(): e for e in elements if e.kind == "L"}
 
     def row(node: str) -> int:
@@ -81,7 +84,7 @@ def assemble(elements: list[Elem], nodes: list[str] | None = None) -> Mna:
     for e in elements:
         kind = e.kind
         if kind in "RC":
-            y = 1.0 / e.value if kind == "R" else e.value
+            y = np.longdouble(1) / np.longdouble(e.value) if kind == "R" else e.value
             M = G if kind == "R" else C
             a, c = row(e.nodes[0]), row(e.nodes[1])
             put(M, a, a, y)
@@ -94,16 +97,16 @@ def assemble(elements: list[Elem], nodes: list[str] | None = None) -> Mna:
             C[k, k] -= e.value  # V(a) − V(c) − sL·I = 0
         elif kind == "K":
             l1, l2 = (ind[r.lower()] for r in e.ref)
-            m = e.value * math.sqrt(l1.value * l2.value)
+            m = np.longdouble(e.value) * np.sqrt(np.longdouble(l1.value) * np.longdouble(l2.value))
             k1, k2 = branch[l1.name.lower()], branch[l2.name.lower()]
             C[k1, k2] -= m
             C[k2, k1] -= m
         elif kind == "V":
             k = branch[e.name.lower()]
             incidence(k, *e.nodes)
-            b[k] += e.value * np.exp(1j * math.radians(e.phase))
+            b[k] += _phasor(e)
         elif kind == "I":
-            ph = e.value * np.exp(1j * math.radians(e.phase))
+            ph = _phasor(e)
             a, c = row(e.nodes[0]), row(e.nodes[1])
             if a >= 0:
                 b[a] -= ph  # drawn from n1 ...
@@ -139,6 +142,14 @@ def assemble(elements: list[Elem], nodes: list[str] | None = None) -> Mna:
     return Mna(G, C, b, index, nodes)
 
 
+def _phasor(e: Elem) -> np.clongdouble:
+    """mag·exp(j·phase) in extended precision (phase 0: exactly mag)."""
+    if e.phase == 0:
+        return np.clongdouble(e.value)
+    a = np.longdouble(e.phase) * np.longdouble(np.pi) / 180  # π to double only: ~1e-16·phase
+    return np.longdouble(e.value) * (np.cos(a) + 1j * np.sin(a))
+
+
 def with_leaks(deck: Deck, ohms: float) -> list[Elem]:
     """The deck's elements plus a resistor ``ohms`` from every node to ground (what
     :func:`analyzer.spice.export_ngspice` adds for ngspice's DC operating point)."""
@@ -171,14 +182,14 @@ def well_posed(deck: Deck) -> bool:
 def solve(m: Mna, freq_hz: np.ndarray, probes: list[str], refine: int = 3) -> np.ndarray:
     """Probe voltages (F, P) complex, V, each point refined in extended precision."""
     f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
-    Gl, Cl = m.G.astype(np.longdouble), m.C.astype(np.longdouble)
-    bl = m.b.astype(np.clongdouble)
+    Gl, Cl, bl = m.G, m.C, m.b
+    b = bl.astype(complex)
     cols = [m.index[p] for p in probes]
     out = np.empty((f.size, len(cols)), dtype=complex)
     for i, fk in enumerate(f):
-        w = 2 * math.pi * fk
+        w = 2 * math.pi * fk  # the package's ω = 2πf in double, exactly as it forms it
         A = m.matrix(w)
-        x = np.linalg.solve(A, m.b).astype(np.clongdouble)
+        x = np.linalg.solve(A, b).astype(np.clongdouble)
         Al = Gl + (1j * np.longdouble(w)) * Cl
         for _ in range(refine):
             r = bl - Al @ x
@@ -195,8 +206,9 @@ def eigenvalues(m: Mna, scale: float) -> np.ndarray:
     μ of A⁻¹C; μ ≈ 0 are the infinite eigenvalues (dropped: |s| > 1e8·scale).
     """
     sigma = scale * (0.37 + 0.93j)
-    A = m.G + sigma * m.C
-    mu = np.linalg.eigvals(np.linalg.solve(A, m.C))
+    G, C = m.G.astype(float), m.C.astype(float)
+    A = G + sigma * C
+    mu = np.linalg.eigvals(np.linalg.solve(A, C))
     keep = np.abs(mu) > 1e-8 / scale
     s = sigma - 1.0 / mu[keep]
     return s[np.abs(s) < 1e8 * scale]
@@ -214,11 +226,15 @@ def roots_mp(m: Mna, s0: np.ndarray, dps: int = 40, iterations: int = 4
 
     mp.mp.dps = dps
     n = m.G.shape[0]
-    Gm = mp.matrix(m.G.tolist())
-    Cm = mp.matrix(m.C.tolist())
+    # each long double entry as the sum of two doubles: exact in mpmath
+    def exact(M):
+        hi = M.astype(float)
+        lo = (M - hi.astype(np.longdouble)).astype(float)
+        return mp.matrix(hi.tolist()) + mp.matrix(lo.tolist())
+    Gm, Cm = exact(m.G), exact(m.C)
     out = []
     for s_init in s0:
-        A0 = m.G + s_init * m.C
+        A0 = m.G.astype(float) + s_init * m.C.astype(float)
         _, _, Vh = np.linalg.svd(A0)
         x0 = Vh[-1].conj()
         c = x0.conj() / (x0.conj() @ x0)

@@ -255,9 +255,14 @@ def summarize(results) -> dict:
                 if name == "resonance" and o.error is not None:
                     for f in ("roots", "found", "missing", "extra", "undamped", "unrefined"):
                         s[f] = s.get(f, 0) + o.extra[f]
+                    for f in ("missing", "extra"):
+                        if o.extra[f]:
+                            s.setdefault(f + "_seeds", []).append(deck.seed)
                 if name == "edges" and o.error is not None and not o.extra.get("skipped"):
                     s["short"] = s.get("short", 0) + int(o.extra["got"] < o.extra["want"])
                     s["empty"] = s.get("empty", 0) + int(o.extra["got"] == 0 < o.extra["want"])
+                    if o.extra["got"] != o.extra["want"]:
+                        s.setdefault("edge_seeds", []).append(deck.seed)
     for s in stats.values():
         e = np.asarray(s.pop("errors"))
         seeds = s.pop("seeds")

@@ -1,0 +1,287 @@
+"""Differential tests of the circuit core (issue 17): the package against an independent
+dense MNA oracle, 40-digit natural frequencies and ngspice (tests/difftest).
+
+Three parts:
+
+1. the harness itself against closed forms (the oracle must be right for the rest to mean
+   anything);
+2. a bounded random sample (seeds 0 … DIFFTEST_DECKS − 1, default 40: ~20 s). Set
+   ``DIFFTEST_DECKS=600`` for a large run, or run ``cd tests && python -m difftest.run``
+   for the statistics table;
+3. the minimised decks of every item of issue 17 as regression tests. They fail on the
+   code of this commit and are marked ``xfail(strict=True)`` until the fixes
+   (proposals/*.patch) land: then remove the marks.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from difftest import adapter, generator, oracle, run
+
+mpmath = pytest.importorskip("mpmath", reason="the 40-digit roots need mpmath (a test dependency)")
+
+DECKS = int(os.environ.get("DIFFTEST_DECKS", "40"))
+HAS_NGSPICE = adapter.ngspice.executable() is not None
+#: normwise tolerances of the sample (see difftest.run.point_errors)
+GENERAL_RTOL = 1e-8  # conditioning reaches ~1e7 on these decks at 10 MHz
+FAST_RTOL = 1e-6
+NGSPICE_RTOL = 1e-6
+RESONANCE_RTOL = 1e-9  # what find_resonances promises
+
+
+# ---- 1. the harness against closed forms ------------------------------------------------
+def _deck(text: str, elements: list[generator.Elem], probes: list[str]) -> generator.Deck:
+    return generator.Deck(0, "test", text, elements, probes)
+
+
+E = generator.Elem
+A1_TEXT = "* A1\nI1 0 a AC 1\nL1 a b 1m\nC1 b c 1u\nC2 c d 10u\nL2 d 0 1m\n.ac dec 10 10 100k\n.end\n"
+A1_ELEMENTS = [E("I", "I1", ("0", "a"), 1.0), E("L", "L1", ("a", "b"), 1e-3), E("C", "C1", ("b", "c"), 1e-6),
+               E("C", "C2", ("c", "d"), 10e-6), E("L", "L2", ("d", "0"), 1e-3)]
+
+
+def a1_exact(f: np.ndarray) -> np.ndarray:
+    """V(a) of deck A1: 1 A through L1 + C1 + C2 + L2 in series."""
+    s = 2j * np.pi * f
+    return s * 2e-3 + 1 / (s * 1e-6) + 1 / (s * 10e-6)
+
+
+def test_oracle_series_chain_closed_form():
+    """Deck A1 against its formula in 40 digits, also at the series resonance (3732.5 Hz,
+    a transmission zero of V(a) where the double-precision formula itself keeps 4
+    digits fewer): the oracle solves the circuit, not a double-rounded copy of it."""
+    mp = mpmath
+    mp.mp.dps = 40
+    f = np.array([10.0, 3732.5, 1e5])
+    want = []
+    for fk in f:
+        s = mp.mpc(0, 2 * math.pi * fk)
+        want.append(complex(s * mp.mpf(2e-3) + 1 / (s * mp.mpf(1e-6)) + 1 / (s * mp.mpf(10e-6))))
+    m = oracle.assemble(A1_ELEMENTS)
+    np.testing.assert_allclose(oracle.solve(m, f, ["a"])[:, 0], want, rtol=4e-15)
+
+
+@pytest.mark.parametrize("spelling", ["N", "EVF"])
+def test_oracle_transformer_reflects_n_squared_r(spelling):
+    """A 1 A drive into the primary of a 1:n transformer loaded by R sees n²R, and the
+    secondary voltage is V/n; the E + 0 V V + F spelling is the same transformer."""
+    n, R = 3.0, 50.0
+    if spelling == "N":
+        els = [E("N", "N1", ("p", "0", "s", "0"), n)]
+    else:
+        els = [E("E", "E1", ("p", "m", "s", "0"), n), E("V", "V1", ("m", "0"), 0.0),
+               E("F", "F1", ("s", "0"), -n, ref=("V1",))]
+    els += [E("R", "R1", ("s", "0"), R), E("I", "I1", ("0", "p"), 1.0)]
+    v = oracle.solve(oracle.assemble(els), np.array([1e3]), ["p", "s"])[0]
+    np.testing.assert_allclose(v, [n * n * R, n * R], rtol=1e-14)
+
+
+def test_oracle_controlled_sources_closed_form():
+    """E, G, F, H by hand: a 1 A drive into R1 = 1 kΩ; E doubles V(a) onto b (load 1 kΩ),
+    G = 1 mS pulls −V(a)·1 mS into c… each one a one-line formula."""
+    els = [E("I", "I1", ("0", "a"), 1.0), E("R", "R1", ("a", "0"), 1e3),
+           E("E", "E1", ("b", "0", "a", "0"), 2.0), E("R", "R2", ("b", "0"), 1e3),
+           E("G", "G1", ("c", "0", "a", "0"), 1e-3), E("R", "R3", ("c", "0"), 1e3),
+           E("V", "VS", ("b", "d"), 0.0), E("R", "R4", ("d", "0"), 500.0),
+           E("F", "F1", ("e", "0"), 3.0, ref=("VS",)), E("R", "R5", ("e", "0"), 10.0),
+           E("H", "H1", ("g", "0"), 7.0, ref=("VS",)), E("R", "R6", ("g", "0"), 1e3)]
+    v = oracle.solve(oracle.assemble(els), np.array([50.0]), ["a", "b", "c", "d", "e", "g"])[0]
+    va = 1e3
+    vb = 2 * va
+    i_vs = vb / 500.0  # through VS from b to d, into R4
+    np.testing.assert_allclose(v, [va, vb, -1e-3 * va * 1e3, vb, -3 * i_vs * 10, 7 * i_vs], rtol=1e-13)
+
+
+def test_oracle_roots_of_a_coupled_pair_to_30_digits():
+    """Two equal LC tanks coupled by k: ω = 1/√(L(1 ± k)C) exactly."""
+    L, C, k = 1e-3, 1e-6, 0.3
+    els = [E("L", "L1", ("a", "0"), L), E("C", "C1", ("a", "0"), C),
+           E("L", "L2", ("b", "0"), L), E("C", "C2", ("b", "0"), C), E("K", "K1", (), k, ref=("L1", "L2"))]
+    d = _deck("", els, ["a", "b"])
+    roots = oracle.natural_frequencies(d, 100.0, 1e5)
+    assert [ok for _, ok in roots] == [True, True]
+    mp = mpmath
+    mp.mp.dps = 40
+    want = sorted(float(1 / mp.sqrt(mp.mpf(L) * (1 + s * mp.mpf(k)) * mp.mpf(C))) for s in (1, -1))
+    got = [s.imag for s, _ in roots]
+    np.testing.assert_allclose(got, want, rtol=1e-15)
+    assert all(abs(s.real) <= 1e-30 * abs(s) for s, _ in roots)
+
+
+def test_generator_is_deterministic_and_covers_every_kind():
+    assert generator.generate(7).text == generator.generate(7).text
+    kinds, features, cats = set(), set(), set()
+    for seed in range(120):
+        d = generator.generate(seed)
+        cats.add(d.category)
+        features |= d.features
+        kinds |= {e.kind for e in d.elements}
+    assert kinds == set("RLCKVIEFGHN")
+    assert {"N", "EVF", "subckt", "param-expr", "V-drive", "K", "E", "F", "G", "H"} <= features
+    assert cats == set(generator.CATEGORIES)
+
+
+def test_generator_text_is_the_flattened_circuit():
+    """The package's parse of each text has the generator's elements (names, values)."""
+    for seed in range(30):
+        d = generator.draw(seed, oracle.well_posed)
+        c = adapter.parse(d.text)
+        assert sorted(e.name.lower() for e in c) == sorted(e.name.lower() for e in d.elements)
+
+
+# ---- 2. the bounded random sample ---------------------------------------------------------
+@pytest.fixture(scope="module")
+def sample():
+    return run.sample(range(DECKS), use_ngspice=HAS_NGSPICE)
+
+
+def _failures(sample, check: str, limit: float) -> list[str]:
+    bad = []
+    for deck, outs in sample:
+        o = outs.get(check)
+        if o is None:
+            continue
+        if o.crash or o.refused or o.error is None or not o.error <= limit:
+            bad.append(f"seed {deck.seed} ({deck.category}): {o.crash or o.refused or o.error}")
+    return bad
+
+
+def test_sample_general_path_matches_oracle(sample):
+    assert _failures(sample, "general", GENERAL_RTOL) == []
+
+
+def test_sample_fast_path_matches_oracle(sample):
+    assert _failures(sample, "fast-long", FAST_RTOL) == []
+    assert _failures(sample, "fast-short", FAST_RTOL) == []
+
+
+@pytest.mark.skipif(not HAS_NGSPICE, reason="ngspice is not installed")
+def test_sample_ngspice_matches_oracle(sample):
+    assert _failures(sample, "ngspice", NGSPICE_RTOL) == []
+    assert _failures(sample, "general-vs-ngspice", NGSPICE_RTOL) == []
+
+
+def test_sample_resonances_complete_and_accurate(sample):
+    assert _failures(sample, "resonance", RESONANCE_RTOL) == []
+    for deck, outs in sample:
+        x = outs["resonance"].extra
+        assert (x["missing"], x["extra"]) == (0, 0), f"seed {deck.seed}: {x}"
+
+
+def test_sample_band_edges_keep_their_modes(sample):
+    assert _failures(sample, "edges", 0.0) == []
+
+
+# ---- 3. regression decks of issue 17 -------------------------------------------------------
+ITEM = "issue 17 item {}: fails on this code; the fix is proposals/{}"
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(1, "item1-2-reciprocal-singular-mass.patch"))
+def test_item1_fast_path_with_capacitors_only_between_nodes():
+    """A1: M singular (C1, C2 only between nodes, node a without capacitance). 8 points
+    take the modal sum, which was wrong by ~2x at 100 kHz; 7 points were right."""
+    f = np.linspace(1e4, 1e5, 8)
+    v = adapter.sweep_voltages(adapter.parse(A1_TEXT), f, ["a"])[:, 0]
+    np.testing.assert_allclose(v, a1_exact(f), rtol=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(1, "item1-2-reciprocal-singular-mass.patch"))
+@pytest.mark.parametrize("seed", [146, 166, 552])  # 0.99, 3.9e21, 8.9e21 on this code
+def test_item1_random_lossless_decks_fast_path(seed):
+    d = generator.draw(seed, oracle.well_posed)
+    o = run.check_fast(d, adapter.parse(d.text), oracle.assemble(d.elements, d.nodes), run.LONG_POINTS)
+    assert o.crash is None and o.error <= FAST_RTOL, (o.crash, o.error)
+
+
+TANK = "tank\nI1 0 a AC 1\nC1 a 0 1u\nL1 a b 1m\nC2 b c 1n\n.ac dec 100 1 1e6\n.end\n"
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(2, "item1-2-reciprocal-singular-mass.patch"))
+def test_item2_capacitor_hanging_off_an_inductor_sweeps():
+    """C2 to a node touched by nothing else: no current in L1, V(a) = 1/(jωC1) (no
+    LinAlgError from eigh)."""
+    f = np.geomspace(1.0, 1e6, 601)
+    v = adapter.sweep_voltages(adapter.parse(TANK), f, ["a"])[:, 0]
+    np.testing.assert_allclose(v, 1 / (2j * np.pi * f * 1e-6), rtol=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(2, "item1-2-reciprocal-singular-mass.patch"))
+@pytest.mark.parametrize("seed", [130, 436])  # LinAlgError in sweep and in find_resonances
+def test_item2_random_lossless_decks_do_not_crash(seed):
+    d = generator.draw(seed, oracle.well_posed)
+    roots = oracle.natural_frequencies(d, d.fstart, d.fstop)
+    o = run.check_resonances(d, adapter.parse(d.text), roots)
+    assert o.crash is None and o.extra["missing"] == o.extra["extra"] == 0, (o.crash, o.extra)
+    o = run.check_fast(d, adapter.parse(d.text), oracle.assemble(d.elements, d.nodes), run.LONG_POINTS)
+    assert o.crash is None and o.error <= FAST_RTOL, (o.crash, o.error)
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(3, "item3-mna-equilibrate-refine.patch"))
+def test_item3_general_path_is_refined_on_a_51_unknown_deck():
+    """Seed 1070 (up to 40 nodes): 51 unknowns, SuperLU per point; 2.9e-9 here without
+    equilibration / refinement, 3e-11 with them (κ of the equilibrated matrix 7e6)."""
+    d = generator.draw(1070, oracle.well_posed, max_nodes=40)
+    m = oracle.assemble(d.elements, d.nodes)
+    assert m.G.shape[0] == 51
+    o = run.check_general(d, adapter.parse(d.text), m)
+    assert o.error <= 3e-10, o.error
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(4, "item4-scaled-inertia.patch"))
+@pytest.mark.parametrize("seed", [179, 231, 326, 531])
+def test_item4_mode_on_the_upper_band_edge_is_listed(seed):
+    """A closed band [f(1 − 1e-3), f] with f the deck's one resonance, as the package
+    reports it (and as the 40-digit root has it, to the last bit): the mode must be in
+    the list. The unscaled inertia count of H(ω) put it on the wrong side."""
+    d = generator.draw(seed, oracle.well_posed)
+    res = adapter.find_resonances(adapter.parse(d.text), d.fstart, d.fstop)
+    assert len(res.resonances) == 1
+    f = res.resonances[0].frequency_hz
+    (root, ok), = oracle.natural_frequencies(d, d.fstart, d.fstop)
+    assert ok and abs(root.imag / (2 * math.pi) - f) <= 1e-12 * f
+    edge = adapter.find_resonances(adapter.parse(d.text), f * (1 - 1e-3), f)
+    assert [r.frequency_hz for r in edge.resonances] == [f]
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
+@pytest.mark.parametrize("expr", ["2^3^2", "2**3**2"])
+def test_item5_power_is_left_associative_as_in_ngspice(expr):
+    """ngspice-39: {2^3^2} = {2**3**2} = 64 (checked by running it)."""
+    c = adapter.parse(f"t\nI1 0 a AC 1\nR1 a 0 {{{expr}}}\n.end\n")
+    assert c["R1"].value == 64.0
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
+def test_item5_instance_parameter_overrides_the_body_param():
+    """ngspice-39: X1 (rv=2k) gets 2 kΩ, X2 (no override) the body's 1 kΩ over the
+    header default 5k."""
+    c = adapter.parse("t\n.subckt cell a params: rv=5k\n.param rv=1k\nR1 a 0 {rv}\n.ends cell\n"
+                      "I1 0 n1 AC 1\nX1 n1 cell rv=2k\nI2 0 n2 AC 1\nX2 n2 cell\n.end\n")
+    assert (c["R.X1.R1"].value, c["R.X2.R1"].value) == (2e3, 1e3)
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
+def test_item5_options_rshunt_adds_a_resistor_at_every_node():
+    """ngspice-39 with .options rshunt=1k: v(n1) = 358.478 − 225.082j at 100 Hz (the
+    closed form below, with 1 kΩ from n1 and n2 to ground)."""
+    text = ("rshunt\n.options rshunt=1k\nI1 0 n1 AC 1\nC1 n1 0 1u\nL1 n1 n2 1m\nC2 n2 0 1u\n"
+            ".ac lin 1 100 100\n.end\n")
+    v = adapter.general_voltages(adapter.parse(text), np.array([100.0]), ["n1"])[0, 0]
+    w, R, C, L = 2 * math.pi * 100, 1e3, 1e-6, 1e-3
+    y2 = 1j * w * C + 1 / R
+    v1 = 1 / (1j * w * C + 1 / R + 1 / (1j * w * L + 1 / y2))
+    np.testing.assert_allclose(v, v1, rtol=1e-12)
+
+
+@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
+def test_item5_control_alter_is_refused_naming_its_line():
+    """ngspice-39 runs `alter R1 = 2k` (v(n1) = 2000); ignoring it is a wrong answer."""
+    text = "t\nI1 0 n1 AC 1\nR1 n1 0 1k\n.ac lin 1 100 100\n.control\nalter R1 = 2k\nrun\n.endc\n.end\n"
+    with pytest.raises(adapter.AnalyzerError) as exc:
+        adapter.parse(text)
+    assert exc.value.location is not None and exc.value.location.line == 6
+    assert "alter" in exc.value.message
