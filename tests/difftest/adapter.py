@@ -13,7 +13,14 @@ from analyzer.sweep import sweep_voltages  # noqa: F401  (circuit, f, probes) ->
 from analyzer import ngspice  # noqa: F401  run_ac(deck) -> RawAc, executable()
 
 __all__ = ["AnalyzerError", "parse", "find_resonances", "export_ngspice", "general_sweep",
-           "sweep_voltages", "ngspice", "general_voltages"]
+           "sweep_voltages", "ngspice", "general_voltages", "mna_matrix"]
+
+
+def mna_matrix(circuit, omega: float):
+    """The package's sparse MNA matrix G + jωC (for fill measurements only)."""
+    from analyzer.mna import MnaSystem
+
+    return MnaSystem.assemble(circuit).matrix(omega)
 
 
 def general_voltages(circuit, freq_hz, probes):

@@ -10,7 +10,9 @@ Checks per deck (each a *category* of the statistics):
   oracle of the same deck *with* the exported leak resistors; ``general-vs-ngspice``
   the package's general path on the exported deck itself (leaks, E + V + F) vs ngspice;
 - ``resonance``: :func:`adapter.find_resonances` over the deck's band vs the oracle's
-  40-digit roots: missing / extra modes and the worst relative error of s;
+  40-digit roots in the region the package counts (ω in the band, |Re s| ≤ Im s, i.e.
+  Q ≥ 1/√2): missing / extra modes and the worst relative error of s; modes the package
+  lists outside that region are counted apart (``outside``);
 - ``edges``: the package's own lowest and highest reported frequencies as the band
   (closed interval): the same modes must come back.
 
@@ -51,11 +53,13 @@ def point_errors(v: np.ndarray, ref: np.ndarray, drive: float = 1.0) -> np.ndarr
     """Normwise relative error at each point: (F,).
 
     Scaled by max_p |v_ref| at the point, but by at least 1e-12 of the sweep's largest
-    and 1e-6 V per unit of ``drive`` (the sum of the source magnitudes): a response that
-    is exactly 0 (a transmission zero, an undriven part) is met by rounding-level volts.
+    and 1 mV per unit of ``drive`` (the sum of the source magnitudes, A or V): a response
+    that is exactly 0 (transformer constraints holding every probe at 0 V, a
+    transmission zero) is met by rounding-level volts, ~ε·|drive|·|Z| with |Z| up to
+    ~1e5 Ω on these decks, which this floor puts at ≤ 1e-8 even for the worst deck.
     """
     scale = np.max(np.abs(ref), axis=1)
-    floor = max(1e-12 * float(np.max(scale, initial=0.0)), 1e-6 * drive)
+    floor = max(1e-12 * float(np.max(scale, initial=0.0)), 1e-3 * drive)
     return np.max(np.abs(v - ref), axis=1) / np.maximum(scale, floor)
 
 
@@ -161,10 +165,14 @@ def check_resonances(deck, circuit, roots) -> Outcome:
         keep = [(s, ok) for s, ok in roots if not on_edge(s)]
         edge = [s for s, _ in roots if on_edge(s)]
         found = [z for z in found if not any(abs(z - s) <= MATCH_RTOL * abs(s) for s in edge)]
+        # modes listed although outside the region the package counts (Q < 1/√2)
+        outside = [z for z in found if abs(z.real) > z.imag * (1 + EDGE_RTOL)]
+        found = [z for z in found if z not in outside]
         missing, extra, matched = _match(found, [s for s, _ in keep])
         worst = max((d for i, d in matched if keep[i][1]), default=0.0)
         return Outcome(error=worst, extra={
             "roots": len(keep), "found": len(found), "missing": missing, "extra": extra,
+            "outside": len(outside),
             "undamped": sum(1 for s, _ in keep if abs(s.real) <= 1e-9 * abs(s)),
             "unrefined": sum(1 for i, _ in matched if not keep[i][1]), "warnings": len(res.warnings),
             "frequencies_hz": [r.frequency_hz for r in res.resonances]})
@@ -253,7 +261,7 @@ def summarize(results) -> dict:
                     s["gt1e-6"] += o.error > 1e-6
                     s["gt1e-9"] += o.error > 1e-9
                 if name == "resonance" and o.error is not None:
-                    for f in ("roots", "found", "missing", "extra", "undamped", "unrefined"):
+                    for f in ("roots", "found", "missing", "extra", "outside", "undamped", "unrefined"):
                         s[f] = s.get(f, 0) + o.extra[f]
                     for f in ("missing", "extra"):
                         if o.extra[f]:
@@ -285,7 +293,8 @@ def table(stats: dict) -> str:
         extra = ""
         if "roots" in s:
             extra = (f"roots {s['roots']} found {s['found']} missing {s['missing']} extra {s['extra']}"
-                     f" (undamped {s['undamped']}, unrefined {s['unrefined']})")
+                     f" (undamped {s['undamped']}, unrefined {s['unrefined']}; listed with Q < 0.707:"
+                     f" {s['outside']})")
         if "short" in s:
             extra = f"short {s['short']} empty {s['empty']}"
         med = f"{s['median']:9.1e}" if "median" in s else f"{'-':>9s}"
