@@ -5,9 +5,10 @@ Three parts:
 
 1. the harness itself against closed forms (the oracle must be right for the rest to mean
    anything);
-2. a bounded random sample (seeds 0 … DIFFTEST_DECKS − 1, default 40: ~20 s). Set
+2. a bounded random sample (seeds 0 … DIFFTEST_DECKS − 1, default 40). Set
    ``DIFFTEST_DECKS=600`` for a large run, or run ``cd tests && python -m difftest.run``
-   for the statistics table;
+   for the statistics table. The 40-digit roots need mpmath (``pip install mpmath``);
+   without it the roots stay double precision and the accuracy tests are skipped;
 3. the minimised decks of every item of issue 17 as regression tests. They fail on the
    code of this commit and are marked ``xfail(strict=True)`` until the fixes
    (proposals/*.patch) land: then remove the marks.
@@ -22,7 +23,12 @@ import pytest
 
 from difftest import adapter, generator, oracle, run
 
-mpmath = pytest.importorskip("mpmath", reason="the 40-digit roots need mpmath (a test dependency)")
+try:  # the 40-digit roots need mpmath, a test-only dependency (not in the [test] extra yet)
+    import mpmath
+except ImportError:  # pragma: no cover - then the roots stay double precision
+    mpmath = None
+HAS_MP = mpmath is not None
+needs_mp = pytest.mark.skipif(not HAS_MP, reason="mpmath is not installed (pip install mpmath)")
 
 DECKS = int(os.environ.get("DIFFTEST_DECKS", "40"))
 HAS_NGSPICE = adapter.ngspice.executable() is not None
@@ -50,6 +56,7 @@ def a1_exact(f: np.ndarray) -> np.ndarray:
     return s * 2e-3 + 1 / (s * 1e-6) + 1 / (s * 10e-6)
 
 
+@needs_mp
 def test_oracle_series_chain_closed_form():
     """Deck A1 against its formula in 40 digits, also at the series resonance (3732.5 Hz,
     a transmission zero of V(a) where the double-precision formula itself keeps 4
@@ -96,6 +103,7 @@ def test_oracle_controlled_sources_closed_form():
     np.testing.assert_allclose(v, [va, vb, -1e-3 * va * 1e3, vb, -3 * i_vs * 10, 7 * i_vs], rtol=1e-13)
 
 
+@needs_mp
 def test_oracle_roots_of_a_coupled_pair_to_30_digits():
     """Two equal LC tanks coupled by k: ω = 1/√(L(1 ± k)C) exactly."""
     L, C, k = 1e-3, 1e-6, 0.3
@@ -136,7 +144,7 @@ def test_generator_text_is_the_flattened_circuit():
 # ---- 2. the bounded random sample ---------------------------------------------------------
 @pytest.fixture(scope="module")
 def sample():
-    return run.sample(range(DECKS), use_ngspice=HAS_NGSPICE)
+    return run.sample(range(DECKS), use_ngspice=HAS_NGSPICE, precise=HAS_MP)
 
 
 def _failures(sample, check: str, limit: float) -> list[str]:
@@ -165,11 +173,19 @@ def test_sample_ngspice_matches_oracle(sample):
     assert _failures(sample, "general-vs-ngspice", NGSPICE_RTOL) == []
 
 
-def test_sample_resonances_complete_and_accurate(sample):
-    assert _failures(sample, "resonance", RESONANCE_RTOL) == []
+def test_sample_resonances_complete(sample):
+    """Every oracle root in the counted region is listed, nothing else (modes the
+    package lists with Q < 1/√2 are counted apart by the harness)."""
     for deck, outs in sample:
+        assert outs["resonance"].crash is None, f"seed {deck.seed}: {outs['resonance'].crash}"
         x = outs["resonance"].extra
         assert (x["missing"], x["extra"]) == (0, 0), f"seed {deck.seed}: {x}"
+
+
+@needs_mp
+def test_sample_resonances_accurate(sample):
+    """Within the promised 1e-9 of the 40-digit roots (simple roots)."""
+    assert _failures(sample, "resonance", RESONANCE_RTOL) == []
 
 
 def test_sample_band_edges_keep_their_modes(sample):
@@ -213,7 +229,7 @@ def test_item2_capacitor_hanging_off_an_inductor_sweeps():
 @pytest.mark.parametrize("seed", [130, 436])  # LinAlgError in sweep and in find_resonances
 def test_item2_random_lossless_decks_do_not_crash(seed):
     d = generator.draw(seed, oracle.well_posed)
-    roots = oracle.natural_frequencies(d, d.fstart, d.fstop)
+    roots = oracle.natural_frequencies(d, d.fstart, d.fstop, precise=HAS_MP)
     o = run.check_resonances(d, adapter.parse(d.text), roots)
     assert o.crash is None and o.extra["missing"] == o.extra["extra"] == 0, (o.crash, o.extra)
     o = run.check_fast(d, adapter.parse(d.text), oracle.assemble(d.elements, d.nodes), run.LONG_POINTS)
@@ -241,8 +257,8 @@ def test_item4_mode_on_the_upper_band_edge_is_listed(seed):
     res = adapter.find_resonances(adapter.parse(d.text), d.fstart, d.fstop)
     assert len(res.resonances) == 1
     f = res.resonances[0].frequency_hz
-    (root, ok), = oracle.natural_frequencies(d, d.fstart, d.fstop)
-    assert ok and abs(root.imag / (2 * math.pi) - f) <= 1e-12 * f
+    (root, ok), = oracle.natural_frequencies(d, d.fstart, d.fstop, precise=HAS_MP)
+    assert ok == HAS_MP and abs(root.imag / (2 * math.pi) - f) <= (1e-12 if HAS_MP else 1e-9) * f
     edge = adapter.find_resonances(adapter.parse(d.text), f * (1 - 1e-3), f)
     assert [r.frequency_hz for r in edge.resonances] == [f]
 

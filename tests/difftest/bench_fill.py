@@ -76,7 +76,7 @@ def main(argv=None) -> int:
     t_ours = time.perf_counter() - t
     print(f"package general path: {f.size} points, {t_ours:.1f} s")
     if not args.no_ngspice and adapter.ngspice.executable():
-        deck = adapter.export_ngspice(circuit, leak_resistance=None)
+        deck = adapter.export_ngspice(circuit)  # 1e12 Ω leaks: without them the DC operating point fails (ngspice-39 then crashes)
         t = time.perf_counter()
         raw = adapter.ngspice.run_ac(deck, timeout=3600)
         t_ng = time.perf_counter() - t

@@ -119,9 +119,16 @@ def check_ngspice(deck, circuit) -> tuple[Outcome, Outcome]:
     """(ngspice vs the oracle with leaks, the package's general path on the exported deck
     — leaks and E + V + F included — vs ngspice)."""
     exported = adapter.export_ngspice(circuit, leak_resistance=LEAK_OHMS)
-    raw = adapter.ngspice.run_ac(exported)
-    f = raw.frequency_hz
-    vs = np.stack([raw.voltage(p) for p in deck.probes], axis=1)
+    for _ in range(2):  # one large run met NaN in ngspice's raw file once (not reproduced)
+        with np.errstate(invalid="ignore"):
+            raw = adapter.ngspice.run_ac(exported)
+        f = raw.frequency_hz
+        vs = np.stack([raw.voltage(p) for p in deck.probes], axis=1)
+        if np.all(np.isfinite(vs)):
+            break
+    else:
+        bad = Outcome(refused="ngspice wrote non-finite values (twice)")
+        return bad, bad
     leaky = oracle.assemble(oracle.with_leaks(deck, LEAK_OHMS), deck.nodes)
     ng = Outcome(error=float(point_errors(vs, oracle.solve(leaky, f, deck.probes), drive(deck)).max()))
 
