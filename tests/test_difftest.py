@@ -237,14 +237,17 @@ def test_item2_random_lossless_decks_do_not_crash(seed):
 
 
 @pytest.mark.xfail(strict=True, reason=ITEM.format(3, "item3-mna-equilibrate-refine.patch"))
-def test_item3_general_path_is_refined_on_a_51_unknown_deck():
-    """Seed 1070 (up to 40 nodes): 51 unknowns, SuperLU per point; 2.9e-9 here without
-    equilibration / refinement, 3e-11 with them (κ of the equilibrated matrix 7e6)."""
-    d = generator.draw(1070, oracle.well_posed, max_nodes=40)
+@pytest.mark.parametrize("seed, size, limit", [(1070, 51, 3e-10), (1043, 76, 1e-10)])
+def test_item3_general_path_is_equilibrated_and_refined(seed, size, limit):
+    """Decks of up to 40 nodes solved by SuperLU per point (> 48 unknowns). Without
+    equilibration / refinement the componentwise backward error is O(1) and the error
+    2.9e-9 (1070) / 8.7e-10 (1043); with them 3.7e-11 / 2.8e-12 (κ of the equilibrated
+    matrices 7e6 / 2e4): the limits sit ~10x from both sides."""
+    d = generator.draw(seed, oracle.well_posed, max_nodes=40)
     m = oracle.assemble(d.elements, d.nodes)
-    assert m.G.shape[0] == 51
+    assert m.G.shape[0] == size
     o = run.check_general(d, adapter.parse(d.text), m)
-    assert o.error <= 3e-10, o.error
+    assert o.error <= limit, o.error
 
 
 @pytest.mark.xfail(strict=True, reason=ITEM.format(4, "item4-scaled-inertia.patch"))
