@@ -23,7 +23,7 @@ import pytest
 
 from difftest import adapter, generator, oracle, run
 
-try:  # the 40-digit roots need mpmath, a test-only dependency (not in the [test] extra yet)
+try:  # the 40-digit roots need mpmath, a test-only dependency (in the [test] extra)
     import mpmath
 except ImportError:  # pragma: no cover - then the roots stay double precision
     mpmath = None

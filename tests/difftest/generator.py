@@ -9,7 +9,7 @@ parser. The same seed gives the same deck on every machine (numpy's PCG64 stream
 Categories (``Deck.category``):
 
 - ``"reciprocal"``: C, L, K, N / E+V+F transformers, I sources: the package's lossless
-  fast path (:mod:`analyzer.reciprocal`), every resonance undamped;
+  fast path (:mod:`analyzer.analysis.reciprocal`), every resonance undamped;
 - ``"lossless"``: no resistor but controlled sources (E G F H): no loss, not reciprocal,
   the general path;
 - ``"lossy"``: with resistors, passive sources only;
@@ -178,7 +178,7 @@ class _Builder:
                 nm = self.name("N")
                 self.add(Elem("N", nm, (p1, p2, s1, s2), ratio), f"{nm} {p1} {p2} {s1} {s2} {_fmt(ratio)}")
                 self.features.add("N")
-            else:  # the ngspice spelling, as analyzer.spice writes it
+            else:  # the ngspice spelling, as analyzer.circuit.spice writes it
                 k = self.count.get("T", 0) + 1
                 self.count["T"] = k
                 mid = f"t{k}mid"

@@ -1,6 +1,6 @@
 """An independent dense MNA solver for the generator's flattened decks (numpy only).
 
-Written from the SPICE conventions, sharing nothing with :mod:`analyzer.mna`:
+Written from the SPICE conventions, sharing nothing with :mod:`analyzer.analysis.mna`:
 unknowns are the node voltages (``Deck.nodes`` order) then one branch current for each
 V, L, E, H and N (primary), in element order; rows are KCL (currents leaving a node =
 current injected by the independent sources) then one branch equation per branch::
@@ -152,7 +152,7 @@ def _phasor(e: Elem) -> np.clongdouble:
 
 def with_leaks(deck: Deck, ohms: float) -> list[Elem]:
     """The deck's elements plus a resistor ``ohms`` from every node to ground (what
-    :func:`analyzer.spice.export_ngspice` adds for ngspice's DC operating point)."""
+    :func:`analyzer.circuit.spice.export_ngspice` adds for ngspice's DC operating point)."""
     return list(deck.elements) + [Elem("R", f"Rleak_{n}", (n, "0"), ohms) for n in deck.nodes]
 
 
@@ -274,7 +274,7 @@ def roots_mp(m: Mna, s0: np.ndarray, dps: int = 40, iterations: int = 4
 def natural_frequencies(deck: Deck, fmin: float, fmax: float, *, precise: bool = True
                         ) -> list[tuple[complex, bool]]:
     """Eigenvalues s (1/s) with 2π·fmin·(1 − 1e-6) ≤ Im s ≤ 2π·fmax·(1 + 1e-6) and
-    |Re s| ≤ Im s (the region :func:`analyzer.resonance.find_resonances` searches),
+    |Re s| ≤ Im s (the region :func:`analyzer.analysis.resonance.find_resonances` searches),
     ascending in Im s, each with its ``converged`` flag (see :func:`roots_mp`)."""
     m = assemble(deck.elements, deck.nodes)
     scale = 2 * math.pi * math.sqrt(fmin * fmax)
