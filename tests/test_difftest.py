@@ -196,7 +196,6 @@ def test_sample_band_edges_keep_their_modes(sample):
 ITEM = "issue 17 item {}: fails on this code; the fix is proposals/{}"
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(1, "item1-2-reciprocal-singular-mass.patch"))
 def test_item1_fast_path_with_capacitors_only_between_nodes():
     """A1: M singular (C1, C2 only between nodes, node a without capacitance). 8 points
     take the modal sum, which was wrong by ~2x at 100 kHz; 7 points were right."""
@@ -205,7 +204,6 @@ def test_item1_fast_path_with_capacitors_only_between_nodes():
     np.testing.assert_allclose(v, a1_exact(f), rtol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(1, "item1-2-reciprocal-singular-mass.patch"))
 @pytest.mark.parametrize("seed", [146, 166, 552])  # 0.99, 3.9e21, 8.9e21 on this code
 def test_item1_random_lossless_decks_fast_path(seed):
     d = generator.draw(seed, oracle.well_posed)
@@ -213,10 +211,46 @@ def test_item1_random_lossless_decks_fast_path(seed):
     assert o.crash is None and o.error <= FAST_RTOL, (o.crash, o.error)
 
 
+def test_item1_floating_capacitor_component_becomes_a_massless_reference():
+    """The root cause, not the fallback: A1's capacitors C1, C2 form a component (b, c, d)
+    that does not reach ground, so C_n is singular. The form gives it a reference DOF
+    with an exactly zero mass row, its massive block is positive definite, and the
+    full modal sum (8 points on 4 DOFs) is taken and verified, not replaced."""
+    from analyzer.analysis.reciprocal import reciprocal_form
+
+    form = reciprocal_form(adapter.parse(A1_TEXT))
+    assert form is not None
+    assert int(form.massless.sum()) == 2  # node a (no capacitor) and the component's reference
+    mm = form.M.toarray()[np.ix_(~form.massless, ~form.massless)]
+    assert np.linalg.eigvalsh(mm).min() > 0
+    f = np.linspace(1e4, 1e5, 8)
+    v = form.sweep(f, ["a"])[:, 0]
+    assert form.last_sweep_method == "modal"
+    np.testing.assert_allclose(v, a1_exact(f), rtol=1e-9)
+
+
+def test_item1_a_modal_sum_that_fails_its_check_points_is_not_returned(monkeypatch):
+    """Whatever goes wrong in a modal sum (here: its eigenvalues perturbed by 1e-6), the
+    direct solves at the check points catch it and every point is solved directly."""
+    from analyzer.analysis.reciprocal import reciprocal_form, sweeps
+
+    form = reciprocal_form(adapter.parse(A1_TEXT))
+    real = sweeps.dense_modes
+
+    def off(form_):
+        lam, Q = real(form_)
+        return lam, Q * (1 + 1e-6)
+
+    monkeypatch.setattr(sweeps, "dense_modes", off)
+    f = np.linspace(1e4, 1e5, 8)
+    v = form.sweep(f, ["a"])[:, 0]
+    assert form.last_sweep_method == "direct"
+    np.testing.assert_allclose(v, a1_exact(f), rtol=1e-9)
+
+
 TANK = "tank\nI1 0 a AC 1\nC1 a 0 1u\nL1 a b 1m\nC2 b c 1n\n.ac dec 100 1 1e6\n.end\n"
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(2, "item1-2-reciprocal-singular-mass.patch"))
 def test_item2_capacitor_hanging_off_an_inductor_sweeps():
     """C2 to a node touched by nothing else: no current in L1, V(a) = 1/(jωC1) (no
     LinAlgError from eigh)."""
@@ -225,7 +259,6 @@ def test_item2_capacitor_hanging_off_an_inductor_sweeps():
     np.testing.assert_allclose(v, 1 / (2j * np.pi * f * 1e-6), rtol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(2, "item1-2-reciprocal-singular-mass.patch"))
 @pytest.mark.parametrize("seed", [130, 436])  # LinAlgError in sweep and in find_resonances
 def test_item2_random_lossless_decks_do_not_crash(seed):
     d = generator.draw(seed, oracle.well_posed)

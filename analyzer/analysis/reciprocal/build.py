@@ -305,13 +305,74 @@ def _inductance_factor(parts: _Parts, node_index: dict[str, int], n_nodes: int) 
     return (Rinv @ At).tocsr()
 
 
+def _floating_references(caps: list[Capacitor], ix: dict[str, int], n_nodes: int) -> np.ndarray:
+    """Reference node of each node's floating capacitor component, (n_nodes,) int, −1 if
+    none.
+
+    The capacitor graph's components that do not reach ground are exactly the null space
+    of the nodal capacitance matrix C_n (a common potential on such a component stores no
+    charge): "capacitors only between nodes". Each gets a reference node (its first
+    node); a node touched by no capacitor is its own component (and its own reference:
+    it is massless already). Structural, so no rounding decides whether C_n is singular.
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    g = n_nodes  # ground's index in the graph
+    r = [ix.get(e.n1, g) for e in caps]
+    c = [ix.get(e.n2, g) for e in caps]
+    A = sp.csr_matrix((np.ones(len(r)), (r, c)), shape=(n_nodes + 1, n_nodes + 1))
+    _, label = connected_components(A, directed=False)
+    first: dict[int, int] = {}
+    ref = np.full(n_nodes, -1)
+    for i in range(n_nodes):
+        if label[i] != label[g]:
+            ref[i] = first.setdefault(int(label[i]), i)
+    return ref
+
+
+#: a mass matrix whose diagonally scaled condition number exceeds 1/MASS_RTOL is
+#: deficient: its modal sums cannot be trusted (the form declines)
+MASS_RTOL = 1e-12
+
+
+def _mass_deficient(Mmm: sp.spmatrix, rtol: float = MASS_RTOL) -> bool:
+    """Whether the (massive-DOF) mass matrix, symmetric positive semi-definite, is
+    singular or so ill-conditioned (κ > 1/rtol after diagonal scaling) that modal sums
+    through it cannot be trusted.
+
+    Dense eigenvalues up to 2,000 DOFs; above, an LDLᵀ whose pivots must not fall below
+    rtol of the (unit) diagonal: for a PSD matrix every pivot is ≥ λ_min, so a
+    well-conditioned M always passes, and a tiny pivot is a near-dependent column.
+    Never a sign test on a rounding-level pivot (issue 17, items 1 and 2: a singular M
+    whose last pivot came out +2e-22 passed the old test).
+    """
+    d = Mmm.diagonal()
+    if np.any(d <= 0):
+        return True
+    s = sp.diags(1.0 / np.sqrt(d))
+    S = (s @ Mmm @ s).tocsr()
+    if S.shape[0] <= 2000:
+        ev = np.linalg.eigvalsh(S.toarray())
+        return bool(ev[0] <= rtol * ev[-1])
+    from scipy.sparse.linalg import splu
+
+    try:
+        lu = splu(S.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                  options=dict(SymmetricMode=True))
+    except RuntimeError:
+        return True
+    piv = lu.U.diagonal()
+    return bool(not np.all(np.isfinite(piv)) or np.min(piv) <= rtol)
+
+
 def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
     """The real symmetric form of ``circuit``, or ``None`` when it does not apply.
 
     ``None`` when the circuit has a resistor, a controlled source that is not half of
     an E/0 V V/F ideal-transformer triple, a voltage source with a non-zero AC value,
     an inductance matrix that is not positive definite, dependent constraints, a
-    massless part held by nothing, or a mass matrix singular other than by zero rows.
+    massless part held by nothing, or a mass matrix singular (or κ > 1e12) after the
+    floating capacitor components have been given massless references.
     The general MNA path handles (and diagnoses) all of these.
     """
     circuit.resolve_references()
@@ -322,10 +383,26 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
     n_nodes = len(nodes)
     ix = {nd: i for i, nd in enumerate(nodes)}
 
-    # nodal capacitance matrix C_n (F) and injected currents i (A)
+    # Floating capacitor components (C_n singular): node fluxes φ = E·ψ with
+    # φ_i = ψ_i + ψ_ref(i) (ψ_ref = φ_ref). Both ends of a capacitor lie in one
+    # component, so its voltage is ψ_i − ψ_j with ψ_ref ≡ 0 there: C_n is stamped with
+    # each reference as a local ground, and the references become massless DOFs (zero
+    # rows, exactly), which the form condenses statically. Without this M = TᵀC_nT is
+    # singular and the modal sum's eigenpairs through it are rounding noise (issue 17,
+    # items 1 and 2: a wrong sweep, or eigh's "B is not positive definite").
+    ref = _floating_references(parts.caps, ix, n_nodes)
+    moved = np.flatnonzero((ref >= 0) & (ref != np.arange(n_nodes)))
+    E = None
+    if moved.size:
+        E = (sp.identity(n_nodes, format="csr")
+             + sp.csr_matrix((np.ones(moved.size), (moved, ref[moved])), shape=(n_nodes, n_nodes))).tocsr()
+
+    # nodal capacitance matrix C_n (F) in ψ and injected currents i (A)
     r, c, v = [], [], []
     for e in parts.caps:
         i, j = ix.get(e.n1, -1), ix.get(e.n2, -1)
+        i = -1 if i >= 0 and ref[i] == i else i  # a reference: its component's ground
+        j = -1 if j >= 0 and ref[j] == j else j
         for a, b_, s in ((i, i, 1.0), (j, j, 1.0), (i, j, -1.0), (j, i, -1.0)):
             if a >= 0 and b_ >= 0:
                 r.append(a)
@@ -342,9 +419,23 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
     Gn = _inductance_factor(parts, ix, n_nodes)
     if Gn is None:
         return None
+    node_inj = inj
+    if E is not None:
+        Gn = (Gn @ E).tocsr()
+        inj = E.T @ inj
 
     # constraints Bᵀ·φ = 0 eliminated by φ = T·q
     rows = [{ix[k]: val for k, val in row.items()} for _, row in parts.constraints]
+    if E is not None:  # in ψ: the coefficient of ψ_ref collects its component's
+        new_rows = []
+        for row in rows:
+            out: dict[int, float] = {}
+            for j, val in row.items():
+                out[j] = out.get(j, 0.0) + val
+                if ref[j] >= 0 and ref[j] != j:
+                    out[int(ref[j])] = out.get(int(ref[j]), 0.0) + val
+            new_rows.append({j: val for j, val in out.items() if val != 0.0})
+        rows = new_rows
     if any(not row for row in rows):
         return None  # a constraint with nothing in it: a shorted or grounded winding
     if rows:
@@ -380,6 +471,8 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
     M = (T.T @ Cn @ T).tocsr()
     K = (G.T @ G).tocsr()
     load = T.T @ inj
+    if E is not None:
+        T = (E @ T).tocsr()  # node fluxes φ = E·ψ = E·T·q
 
     # band-limiting order of the DOFs
     from scipy.sparse.csgraph import reverse_cuthill_mckee
@@ -400,10 +493,10 @@ def reciprocal_form(circuit: Circuit) -> ReciprocalForm | None:
     if not w.all():
         Mmm = M[~w][:, ~w]
         offdiag = (Mmm - sp.diags(Mmm.diagonal())).count_nonzero()
-        if offdiag and _neg_pivots(Mmm) != 0:
-            return None  # singular mass matrix without zero rows
+        if offdiag and _mass_deficient(Mmm):
+            return None  # singular / ill-conditioned mass matrix left after condensation
     form = ReciprocalForm(K, M, T, G, nodes, load)
-    form.injection = inj
+    form.injection = node_inj
     # B_P permuted triangular with a nonzero diagonal: the constraints are independent,
     # so (with the checks above) the MNA pencil is regular and the MNA rank checks of
     # analyzer.analysis.topology can be skipped; a cycle level (dependent windings?) is not

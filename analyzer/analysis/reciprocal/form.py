@@ -27,8 +27,11 @@ system's. Sylvester's law gives the eigenvalue count: #neg H(ω) = #{λ > ω²}.
 Massless degrees of freedom (rows of M that are zero, e.g. the node between a
 shear inductor and a transformer winding) are allowed: H(ω) handles them directly,
 and the small dense eigen path condenses them statically (Schur complement). A
-massless block that is singular (a node held by nothing) or a mass matrix that is
-singular without zero rows makes :func:`reciprocal_form` return ``None``.
+component of capacitors that does not reach ground (capacitors only between nodes)
+would make C_n singular without zero rows; :func:`reciprocal_form` gives each such
+component a reference node of its own, which is a massless DOF. A massless block that
+is singular (a node held by nothing) or a mass matrix still singular or
+ill-conditioned after that (κ > 1e12 diagonally scaled) makes it return ``None``.
 
 Conventions: frequencies in Hz on the API (ω = 2πf rad/s inside); arrays over
 frequency have frequency as the leading axis.
@@ -45,7 +48,8 @@ from ...errors import AnalyzerError
 from .band import _neg_pivots, _symmetric_band
 from .spectrum import dense_modes, dense_with_sliced_bottom, lambda_upper, slice_spectrum
 from .sweeps import (
-    DENSE_SWEEP_N, check_dc, check_finite, probe_matrix, rhs, sweep_direct, sweep_modal, z_rows,
+    DENSE_SWEEP_N, check_dc, check_finite, modal_verified, probe_matrix, rhs, sweep_direct, sweep_modal,
+    z_rows,
 )
 
 #: below this many DOFs the eigenproblem is solved densely
@@ -57,6 +61,9 @@ DENSE_ALL_FRACTION = 0.25
 #: modal superposition for sweeps when n <= MODAL_N and points >= MODAL_POINTS_PER_DOF * n
 MODAL_N = 200
 MODAL_POINTS_PER_DOF = 2
+#: a modal sweep must agree with direct solves at its check points to this (relative to
+#: the largest probe voltage there), else every point is solved directly
+MODAL_CHECK_RTOL = 1e-9
 #: sweeps of at least this many points of a big network try the modal split
 SPLIT_MIN_POINTS = 200
 
@@ -278,7 +285,9 @@ class ReciprocalForm:
         Returns (F, P) complex for ``probes`` (node names; default every node, in
         ``nodes`` order). ``method``: ``"direct"`` solves H(ω) at each point (LAPACK
         banded LU, or one batched dense solve for small circuits), ``"modal"``
-        superposes the full set of modes (exact, O(F·modes·P)), ``"split"`` the modes
+        superposes the full set of modes (exact, O(F·modes·P); checked against direct
+        solves at three of its points, and replaced by ``"direct"`` if any is off by
+        more than :data:`MODAL_CHECK_RTOL`), ``"split"`` the modes
         near the band plus an interpolated remainder (:mod:`.modal`; it falls
         back to direct when it would not pay or does not verify), ``"auto"`` picks
         modal for long sweeps of small circuits, split for long sweeps of big ones.
@@ -306,6 +315,8 @@ class ReciprocalForm:
             else:
                 method = "direct"
         self.last_sweep_method = method
+        if self.n == 0:  # every node held at 0 V by the constraints: v = jω·T·q = 0
+            return out
         if method == "split":
             from .modal import split_sweep
 
@@ -316,9 +327,15 @@ class ReciprocalForm:
                 return check_finite(out, f)
             method = self.last_sweep_method = "direct"
         if method == "modal":
-            out[ac] = sweep_modal(self, omega[ac], Tp)
-        else:
-            out[ac] = sweep_direct(self, omega[ac], Tp)
+            try:
+                v = sweep_modal(self, omega[ac], Tp)
+            except np.linalg.LinAlgError:
+                v = None
+            if v is not None and modal_verified(self, omega[ac], v, Tp, MODAL_CHECK_RTOL):
+                out[ac] = v
+                return check_finite(out, f)
+            method = self.last_sweep_method = "direct"
+        out[ac] = sweep_direct(self, omega[ac], Tp)
         return check_finite(out, f)
 
     def solve(self, omega: np.ndarray, f: np.ndarray) -> np.ndarray:

@@ -162,3 +162,25 @@ def sweep_modal(form: "ReciprocalForm", omega: np.ndarray, Tp: sp.csr_matrix) ->
     with np.errstate(divide="ignore", invalid="ignore"):
         R = 1.0 / (lam[None, :] - (omega ** 2)[:, None])  # (F, k)
     return (1j * omega)[:, None] * ((R * part[None, :]) @ S.T + st[None, :])
+
+
+def modal_verified(form: "ReciprocalForm", omega: np.ndarray, v: np.ndarray, Tp: sp.csr_matrix,
+                   rtol: float) -> bool:
+    """Whether a modal sweep ``v`` (F, P) at ``omega`` (F,) rad/s agrees with direct solves
+    of H(ω) at (up to) three of its points — in each third of the list, the one farthest
+    (relatively) from every mode — to ``rtol`` of the largest probe voltage there (the
+    modal split's check). A wrong modal sum cannot be returned unnoticed."""
+    lam = form._modal_cache[0] if form._modal_cache is not None else np.zeros(0)
+    s = omega * omega
+    if lam.size:
+        gap = np.min(np.abs(s[:, None] - lam[None, :]) / np.maximum(lam[None, :], s[:, None]), axis=1)
+    else:
+        gap = np.ones(s.size)
+    picks = [int(part[np.argmax(gap[part])]) for part in np.array_split(np.arange(s.size), 3) if part.size]
+    try:
+        direct = sweep_direct(form, omega[picks], Tp)
+    except SingularCircuitError:
+        return False
+    scale = np.max(np.abs(direct), axis=1)
+    err = np.max(np.abs(v[picks] - direct), axis=1)
+    return bool(np.all(err <= rtol * np.maximum(scale, np.finfo(float).tiny)))
