@@ -174,12 +174,12 @@ def test_sample_ngspice_matches_oracle(sample):
 
 
 def test_sample_resonances_complete(sample):
-    """Every oracle root in the counted region is listed, nothing else (modes the
-    package lists with Q < 1/√2 are counted apart by the harness)."""
+    """Every oracle root in the counted region is listed, nothing else (no mode with
+    |Q| < 1/√2 either: the harness counts those apart as "outside")."""
     for deck, outs in sample:
         assert outs["resonance"].crash is None, f"seed {deck.seed}: {outs['resonance'].crash}"
         x = outs["resonance"].extra
-        assert (x["missing"], x["extra"]) == (0, 0), f"seed {deck.seed}: {x}"
+        assert (x["missing"], x["extra"], x["outside"]) == (0, 0, 0), f"seed {deck.seed}: {x}"
 
 
 @needs_mp
@@ -283,7 +283,23 @@ def test_item3_general_path_is_equilibrated_and_refined(seed, size, limit):
     assert o.error <= limit, o.error
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(4, "item4-scaled-inertia.patch"))
+@pytest.mark.parametrize("seed", [179, 231, 326, 531])
+def test_item4_inertia_count_is_right_next_to_a_mode(seed):
+    """The count below f·(1 ∓ δ), f the deck's one root (40 digits where mpmath is
+    installed), changes by exactly 1 for every δ down to 1e-12. Unscaled, H(ω)'s
+    inductor block (diagonal ω) swamped the mass block (ω·m, m ~ 1e-9 F): counts were on
+    the wrong side at δ = 1e-12 … 1e-8."""
+    from analyzer.analysis.reciprocal import reciprocal_form
+
+    d = generator.draw(seed, oracle.well_posed)
+    (root, _), = oracle.natural_frequencies(d, d.fstart, d.fstop, precise=HAS_MP)
+    f0 = root.imag / (2 * math.pi)
+    form = reciprocal_form(adapter.parse(d.text))
+    below = form.count_below(0.5 * f0)
+    for delta in (1e-12, 1e-11, 1e-10, 1e-8, 1e-6):
+        assert (form.count_below(f0 * (1 - delta)) - below, form.count_below(f0 * (1 + delta)) - below) == (0, 1)
+
+
 @pytest.mark.parametrize("seed", [179, 231, 326, 531])
 def test_item4_mode_on_the_upper_band_edge_is_listed(seed):
     """A closed band [f(1 − 1e-3), f] with f the deck's one resonance, as the package
@@ -297,6 +313,34 @@ def test_item4_mode_on_the_upper_band_edge_is_listed(seed):
     assert ok == HAS_MP and abs(root.imag / (2 * math.pi) - f) <= (1e-12 if HAS_MP else 1e-9) * f
     edge = adapter.find_resonances(adapter.parse(d.text), f * (1 - 1e-3), f)
     assert [r.frequency_hz for r in edge.resonances] == [f]
+
+
+def test_listed_modes_are_the_counted_region():
+    """Found by the harness: modes in the band with |Q| < 1/√2 (here s = ∓11400 + 2907j,
+    one of them growing) were listed although the search region T and the independent
+    count excluded them (5 listed, count 3, no warning). Now the dense path widens the
+    region to take them in: list = count = eigen_count = every oracle root in the band."""
+    d = generator.draw(3031, oracle.well_posed, category="lossless", max_nodes=16)
+    res = adapter.find_resonances(adapter.parse(d.text), d.fstart, d.fstop)
+    every = oracle.natural_frequencies(d, d.fstart, d.fstop, precise=False, slope=1e3)
+    assert len(res.resonances) == res.count == res.eigen_count == len(every) == 5
+    assert 11399.5 / 2906.61 < res.region_slope < 1.01 * 11399.5 / 2906.61
+    got = sorted((r.s for r in res.resonances), key=lambda z: (z.imag, z.real))
+    want = sorted((s for s, _ in every), key=lambda z: (z.imag, z.real))
+    np.testing.assert_allclose(got, want, rtol=1e-9)
+
+
+def test_a_mode_outside_the_widest_region_is_said(monkeypatch):
+    """With the region capped at |Re s| ≤ Im s, the two heavily damped modes are
+    neither listed nor counted, and a warning names them."""
+    from analyzer.analysis.resonance import find
+
+    monkeypatch.setattr(find, "MAX_SLOPE", 1.0)
+    d = generator.draw(3031, oracle.well_posed, category="lossless", max_nodes=16)
+    res = adapter.find_resonances(adapter.parse(d.text), d.fstart, d.fstop)
+    assert len(res.resonances) == res.count == res.eigen_count == 3 and res.region_slope == 1.0
+    note = [w for w in res.warnings if "outside the searched region" in w]
+    assert len(note) == 1 and note[0].startswith("2 natural frequencies") and "11399.5+2906.61j" in note[0]
 
 
 @pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))

@@ -90,3 +90,52 @@ def test_report_script_runs():
     assert out.returncode == 0, out.stderr
     assert "Table 1a" in out.stdout and "Table 1b" in out.stdout and "Table 2" in out.stdout
     assert "50.82" in out.stdout and "51.6" in out.stdout and "78.0" in out.stdout
+
+
+# ---- random beams whose natural frequencies span many decades (issue 10's finding) ------
+def _wide_beam(seed: int, spread: float, n: int = 40) -> Beam:
+    """Masses and flexibilities scattered by e^N(0, spread) (spread 4: ×55 per σ)."""
+    rng = np.random.default_rng(seed)
+    m = 45.0 * np.exp(rng.normal(0, spread, n + 1))
+    f = 1.75e-9 * np.exp(rng.normal(0, spread, n - 1))
+    s = 1e-5 * np.exp(rng.normal(0, spread, n))
+    J = m[:-1] * 100.0 * np.exp(rng.normal(0, spread, n))
+    return Beam.from_table(m, f, s, J, dx=26.25)
+
+
+@pytest.mark.parametrize("seed, spread", [(3, 2.5), (8, 2.5), (3, 3.0), (0, 4.0)])
+def test_analog_keeps_the_lowest_modes_of_a_wide_spectrum(seed, spread):
+    """ω_max/ω_min = 1.2e6 … 1.1e7: the analog lost its lowest modes (the resonance finder
+    raised a given fmin to 1e-6·fmax, and its count agreed with the cut band)."""
+    model = Model("wide", _wide_beam(seed, spread))
+    lm = [m.omega for m in solve_modes(model, "lumped")]
+    assert lm[-1] / lm[0] > 1e6
+    an = [m.omega for m in solve_modes(model, "analog")]
+    assert len(an) == len(lm)
+    np.testing.assert_allclose(an, lm, rtol=1e-9)
+
+
+def test_analog_lowest_modes_against_high_precision_eigenvalues():
+    """ω_max/ω_min = 8e9: the dense eigen route left the lowest mode 4e-6 off (a
+    Rayleigh–Ritz step on a polluted subspace); refined by inverse iteration through the
+    first-order form it is within 1e-12 of the 30-digit eigenvalues of the same lumped
+    K, M (the lumped method's own SVD is 1.3e-9 off here: its error grows as ε·ω_max/ω)."""
+    mp = pytest.importorskip("mpmath")
+    from analyzer.mechanics.lumped import assemble
+
+    beam = _wide_beam(8, 4.0)
+    s = assemble(beam, ())
+    assert np.count_nonzero(s.M - np.diag(np.diag(s.M))) == 0  # diagonal M: K̂ = D·K·D
+    mp.mp.dps = 30
+    A = mp.matrix(s.A.tolist())
+    K = A.T * A
+    d = [1 / mp.sqrt(mp.mpf(x)) for x in np.diag(s.M)]
+    n = K.rows
+    for i in range(n):
+        for j in range(n):
+            K[i, j] *= d[i] * d[j]
+    ev = sorted(mp.eigsy(K, eigvals_only=True))
+    ref = np.array([float(mp.sqrt(x)) for x in ev[2:]])  # the two rigid-body modes dropped
+    an = np.array([m.omega for m in solve_modes(Model("wide", beam), "analog")])
+    assert an.size == ref.size and ref[-1] / ref[0] > 1e9
+    np.testing.assert_allclose(an, ref, rtol=1e-12)

@@ -271,16 +271,18 @@ def roots_mp(m: Mna, s0: np.ndarray, dps: int = 40, iterations: int = 4
     return out
 
 
-def natural_frequencies(deck: Deck, fmin: float, fmax: float, *, precise: bool = True
-                        ) -> list[tuple[complex, bool]]:
+def natural_frequencies(deck: Deck, fmin: float, fmax: float, *, precise: bool = True,
+                        slope: float = 1.0) -> list[tuple[complex, bool]]:
     """Eigenvalues s (1/s) with 2π·fmin·(1 − 1e-6) ≤ Im s ≤ 2π·fmax·(1 + 1e-6) and
-    |Re s| ≤ Im s (the region :func:`analyzer.analysis.resonance.find_resonances` searches),
-    ascending in Im s, each with its ``converged`` flag (see :func:`roots_mp`)."""
+    |Re s| ≤ slope·Im s (slope 1: the region T that
+    :func:`analyzer.analysis.resonance.find_resonances` always searches; its dense path
+    widens it, see ``ResonanceResult.region_slope``), ascending in Im s, each with its
+    ``converged`` flag (see :func:`roots_mp`)."""
     m = assemble(deck.elements, deck.nodes)
     scale = 2 * math.pi * math.sqrt(fmin * fmax)
     s = eigenvalues(m, scale)
     lo, hi = 2 * math.pi * fmin * (1 - 1e-6), 2 * math.pi * fmax * (1 + 1e-6)
-    s = s[(s.imag >= lo) & (s.imag <= hi) & (np.abs(s.real) <= s.imag * (1 + 1e-6))]
+    s = s[(s.imag >= lo) & (s.imag <= hi) & (np.abs(s.real) <= slope * s.imag * (1 + 1e-6))]
     s = s[np.argsort(s.imag)]
     if not precise:
         return [(complex(z), False) for z in s]

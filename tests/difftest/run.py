@@ -10,9 +10,10 @@ Checks per deck (each a *category* of the statistics):
   oracle of the same deck *with* the exported leak resistors; ``general-vs-ngspice``
   the package's general path on the exported deck itself (leaks, E + V + F) vs ngspice;
 - ``resonance``: :func:`adapter.find_resonances` over the deck's band vs the oracle's
-  40-digit roots in the region the package counts (ω in the band, |Re s| ≤ Im s, i.e.
-  Q ≥ 1/√2): missing / extra modes and the worst relative error of s; modes the package
-  lists outside that region are counted apart (``outside``);
+  40-digit roots in the region the package says it counted (ω in the band, |Re s| ≤
+  k·Im s with k = ``region_slope``: 1, i.e. Q ≥ 1/√2, or wider where its dense path
+  took in heavily damped modes): missing / extra modes and the worst relative error of
+  s; modes the package lists outside that region are counted apart (``outside``);
 - ``edges``: the package's own lowest and highest reported frequencies as the band
   (closed interval): the same modes must come back.
 
@@ -155,31 +156,39 @@ def _match(found: list[complex], roots: list[complex]) -> tuple[int, int, list[t
     return missing, len(free), matched
 
 
+#: the widest region the oracle's roots are collected in (the package's MAX_SLOPE)
+ROOT_SLOPE = 1e3
+
+
 def check_resonances(deck, circuit, roots) -> Outcome:
-    """Completeness and accuracy of the package's list against the oracle's roots.
+    """Completeness and accuracy of the package's list against the oracle's roots
+    (collected with |Re s| ≤ ROOT_SLOPE·Im s, then cut to the package's region).
     ``error``: the worst relative error in s of a matched mode whose root converged to
     40 digits (simple roots); roots within EDGE_RTOL of the region's boundary are set
     aside together with any package mode that matches them."""
     lo, hi = 2 * math.pi * deck.fstart, 2 * math.pi * deck.fstop
 
-    def on_edge(s: complex) -> bool:
-        return (abs(s.imag - lo) <= EDGE_RTOL * lo or abs(s.imag - hi) <= EDGE_RTOL * hi
-                or abs(abs(s.real) - s.imag) <= EDGE_RTOL * abs(s))
-
     def go():
         res = adapter.find_resonances(circuit, deck.fstart, deck.fstop)
+        k = float(getattr(res, "region_slope", 1.0))
+
+        def on_edge(s: complex) -> bool:
+            return (abs(s.imag - lo) <= EDGE_RTOL * lo or abs(s.imag - hi) <= EDGE_RTOL * hi
+                    or abs(abs(s.real) - k * s.imag) <= EDGE_RTOL * abs(s))
+
+        inside = [(s, ok) for s, ok in roots if abs(s.real) <= k * s.imag]
         found = [complex(r.s) for r in res.resonances]
-        keep = [(s, ok) for s, ok in roots if not on_edge(s)]
+        keep = [(s, ok) for s, ok in inside if not on_edge(s)]
         edge = [s for s, _ in roots if on_edge(s)]
         found = [z for z in found if not any(abs(z - s) <= MATCH_RTOL * abs(s) for s in edge)]
-        # modes listed although outside the region the package counts (Q < 1/√2)
-        outside = [z for z in found if abs(z.real) > z.imag * (1 + EDGE_RTOL)]
+        # modes listed although outside the region the package counts
+        outside = [z for z in found if abs(z.real) > k * z.imag * (1 + EDGE_RTOL)]
         found = [z for z in found if z not in outside]
         missing, extra, matched = _match(found, [s for s, _ in keep])
         worst = max((d for i, d in matched if keep[i][1]), default=0.0)
         return Outcome(error=worst, extra={
             "roots": len(keep), "found": len(found), "missing": missing, "extra": extra,
-            "outside": len(outside),
+            "outside": len(outside), "low_q": sum(1 for s, _ in keep if abs(s.real) > s.imag),
             "undamped": sum(1 for s, _ in keep if abs(s.real) <= 1e-9 * abs(s)),
             "unrefined": sum(1 for i, _ in matched if not keep[i][1]), "warnings": len(res.warnings),
             "frequencies_hz": [r.frequency_hz for r in res.resonances]})
@@ -223,7 +232,7 @@ def run_deck(deck, *, use_ngspice: bool, precise: bool) -> dict[str, Outcome]:
             out["ngspice"], out["general-vs-ngspice"] = check_ngspice(deck, circuit)
         except Exception as exc:  # noqa: BLE001
             out["ngspice"] = Outcome(crash=f"{type(exc).__name__}: {str(exc)[:160]}")
-    roots = oracle.natural_frequencies(deck, deck.fstart, deck.fstop, precise=precise)
+    roots = oracle.natural_frequencies(deck, deck.fstart, deck.fstop, precise=precise, slope=ROOT_SLOPE)
     r = check_resonances(deck, adapter.parse(deck.text), roots)
     out["resonance"] = r
     if r.error is not None:
@@ -268,7 +277,7 @@ def summarize(results) -> dict:
                     s["gt1e-6"] += o.error > 1e-6
                     s["gt1e-9"] += o.error > 1e-9
                 if name == "resonance" and o.error is not None:
-                    for f in ("roots", "found", "missing", "extra", "outside", "undamped", "unrefined"):
+                    for f in ("roots", "found", "missing", "extra", "outside", "low_q", "undamped", "unrefined"):
                         s[f] = s.get(f, 0) + o.extra[f]
                     for f in ("missing", "extra"):
                         if o.extra[f]:
@@ -300,8 +309,8 @@ def table(stats: dict) -> str:
         extra = ""
         if "roots" in s:
             extra = (f"roots {s['roots']} found {s['found']} missing {s['missing']} extra {s['extra']}"
-                     f" (undamped {s['undamped']}, unrefined {s['unrefined']}; listed with Q < 0.707:"
-                     f" {s['outside']})")
+                     f" (undamped {s['undamped']}, unrefined {s['unrefined']}; listed outside the"
+                     f" declared region: {s['outside']}; heavily damped, |Q| < 0.707: {s.get('low_q', 0)})")
         if "short" in s:
             extra = f"short {s['short']} empty {s['empty']}"
         med = f"{s['median']:9.1e}" if "median" in s else f"{'-':>9s}"

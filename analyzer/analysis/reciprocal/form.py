@@ -143,14 +143,37 @@ class ReciprocalForm:
             return self.n_massive
         omega = 2 * math.pi * f
         for k in range(4):  # nudge off an exact eigenvalue / zero pivot
-            neg = _neg_pivots(self._H(omega * (1 + 1e-12 * k * (k + 1))))
+            neg = _neg_pivots(self._H_scaled(omega * (1 + 1e-12 * k * (k + 1))))
             if neg is not None:
                 return self.n - neg
         if self.n + self.n_l <= 3000:
             from scipy.linalg import eigvalsh
 
-            return self.n - int(np.count_nonzero(eigvalsh(self._H(omega).toarray()) < 0))
+            return self.n - int(np.count_nonzero(eigvalsh(self._H_scaled(omega).toarray()) < 0))
         raise AnalyzerError(f"inertia count failed at {f:.6g} Hz")
+
+    def _H_scaled(self, omega: float) -> sp.csc_matrix:
+        """S·H(ω)·S with S diagonal, S_ii = |H_ii|^-½ (the column norm^-½ where H_ii = 0,
+        i.e. on massless DOFs): a congruence, so the inertia is H's.
+
+        H(ω)'s diagonal is ω on the inductor block and ω·m on the DOFs. With m ~ 1e-9 F
+        and ω ~ 1e6 rad/s the identity block outweighs the mass block a millionfold, and
+        rounding (ε·‖H‖) in the LDLᵀ, or in eigvalsh, swamps the eigenvalue of H that
+        changes sign at a resonance until ω is ~1e-8…1e-4 (relative) away from it:
+        counts on the wrong side of a mode, a band edge dropping it (issue 17, item 4).
+        Likewise the masses or inductances of one network spread over many decades (a
+        random beam whose frequencies span 1e6 lost its lowest modes). Scaled, every
+        diagonal entry is ±1 and the counts are right to ~1e-13 of a mode.
+        """
+        H = self._H(omega)
+        d = np.abs(H.diagonal())
+        zero = d == 0
+        if zero.any():
+            col = np.sqrt(np.asarray(H.multiply(H).sum(axis=0)).ravel())
+            d[zero] = col[zero]
+        d[d == 0] = 1.0
+        s = sp.diags(1.0 / np.sqrt(d))
+        return (s @ H @ s).tocsc()
 
     def zero_mode_count(self) -> int:
         """Number of zero eigenvalues of K − ω²M (rigid-body modes): n − rank(G).

@@ -31,7 +31,7 @@ import warnings
 
 import numpy as np
 
-from ...errors import AnalyzerError
+from .spectrum import refine_pairs
 
 __all__ = ["split_sweep", "WINDOW", "CHECK_RTOL"]
 
@@ -42,8 +42,6 @@ INTERP_TOL = 1e-13
 #: largest allowed disagreement of split and direct solutions at the check points,
 #: relative to the probe response there
 CHECK_RTOL = 1e-9
-#: eigenvalues below this fraction of the window's top are rigid-body (zero) modes
-ZERO_RTOL = 1e-10
 #: points solved directly to check the split
 CHECK_POINTS = 3
 #: cost model in units of one point solve: the split is used when
@@ -86,49 +84,6 @@ def node_count(window: float, tol: float) -> int:
 NODES = node_count(WINDOW, INTERP_TOL)
 
 
-def _refine(form, lam: np.ndarray, Q: np.ndarray, top: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sharpen the window's eigenpairs: inverse iteration at each λ, then Rayleigh–Ritz.
-
-    Spectrum slicing leaves relative eigenvalue errors ~1e-10 for modes far from a
-    slice's shift (and rigid-body vectors with elastic content ~1e-7), and near a
-    resonance, or at low frequency for the rigid modes, the split is only as good as
-    the pairs. One step x = (K − σM)⁻¹·M·q per mode through H(ω) (the first-order
-    form's accuracy): σ = λ for an elastic mode, and for a zero eigenvalue a shift a
-    millionth of the lowest positive one (or of ``top``, the window's upper end in
-    rad²/s², when there is none), which damps the elastic content a millionfold. Then
-    Rayleigh–Ritz on the span of all the vectors with K through its factor, which keeps
-    close or repeated modes M-orthonormal: X is made M-orthonormal (Y = X·R⁻¹, XᵀMX =
-    RᵀR) and the Ritz pairs come from the SVD G·Y = U·Σ·Vᵀ, λ = σ², vectors Y·V.
-    Forming (G·X)ᵀ(G·X) instead puts an absolute error ~ε·λ_max(window) (~1e-7 rad²/s²
-    on a 2 kHz window) on every Ritz value, the rigid-body zeros included: 3e-9
-    relative at 1 Hz, and whether it shows depends on the BLAS kernel's rounding. The
-    SVD's error in σ is ε·‖G·Y‖, i.e. ~ε²·λ_max on a zero λ.
-    If the refined basis is degenerate the slicing pairs are kept.
-    """
-    from scipy.linalg import LinAlgError, cholesky, solve_triangular, svd
-
-    scale = max(float(lam.max(initial=0.0)), top)
-    zero = lam <= ZERO_RTOL * scale
-    positive = lam[~zero]
-    sigma0 = 1e-6 * (float(positive.min()) if positive.size else top)
-    X = Q.copy()
-    for i in range(lam.size):
-        w = math.sqrt(sigma0) if zero[i] else math.sqrt(lam[i]) * (1 + 1e-13)
-        try:
-            x = np.real(form.solve(np.array([w]), form.M @ Q[:, i])[0])
-        except AnalyzerError:  # exactly singular at the shift: keep the slicing vector
-            continue
-        X[:, i] = x / math.sqrt(x @ (form.M @ x))
-    try:
-        R = cholesky(X.T @ np.asarray(form.M @ X))  # upper, XᵀMX = RᵀR
-        Y = solve_triangular(R, X.T, trans="T").T  # Y = X·R⁻¹: YᵀMY = I
-        _, sv, Vt = svd(np.asarray(form.G @ Y), full_matrices=False)
-    except (LinAlgError, ValueError):
-        return lam, Q
-    o = np.argsort(sv)  # ascending λ
-    return sv[o] ** 2, Y @ Vt[o].T
-
-
 def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     """Probe responses q_P(ω) = Tp·(K − ω²M)⁻¹·Tᵀi at ``omega`` (F,) rad/s, all > 0.
 
@@ -158,7 +113,7 @@ def split_sweep(form, omega: np.ndarray, Tp) -> np.ndarray | None:
     found, expected = form.last_certificate
     if found != expected:
         return None
-    lam, Q = _refine(form, lam, Q, s_hi)
+    lam, Q = refine_pairs(form, lam, Q, s_hi)
     f = form.load
     Tp = Tp.tocsr()
     modal_force = Q.T @ f  # (k,) complex

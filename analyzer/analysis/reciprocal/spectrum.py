@@ -22,6 +22,12 @@ if TYPE_CHECKING:  # pragma: no cover
 LOW_BLOCK_RTOL = 1e-8
 #: at most this many eigenvalues per shift-invert Lanczos run (spectrum slicing)
 SLICE_MAX = 32
+#: eigenvalues below this fraction of the scale are rigid-body (zero) modes in refinement
+ZERO_RTOL = 1e-10
+#: :func:`refine_pairs` iterates until no positive eigenvalue moves by more than this
+#: (relative), at most REFINE_STEPS times
+REFINE_RTOL = 1e-13
+REFINE_STEPS = 4
 
 
 def lambda_upper(form: "ReciprocalForm") -> float:
@@ -122,8 +128,11 @@ def dense_modes(form: "ReciprocalForm") -> tuple[np.ndarray, np.ndarray]:
     if S is not None:
         Q[w] = S @ psi
     top = max(float(np.max(np.abs(lam), initial=0.0)), 1e-300)
-    # the bottom of the spectrum (rigid-body modes and the modes within ~1e8·ε·top
-    # of them, which the dense solve mixes): Rayleigh–Ritz through the factor
+    # the bottom of the spectrum (rigid-body modes and the modes within ~1e8·ε·top of
+    # them, which the dense solve mixes): its vectors are only an approximate invariant
+    # subspace (a Rayleigh–Ritz step in it left the lowest mode of a random beam whose
+    # frequencies span 8e9 off by 4e-6), so each is refined by inverse iteration
+    # through H(ω) and a Rayleigh–Ritz step through the factor, to convergence
     p = int(np.searchsorted(lam, LOW_BLOCK_RTOL * top, side="right"))
     low = slice(0, p)  # eigh's values are ascending
     if p:
@@ -131,7 +140,13 @@ def dense_modes(form: "ReciprocalForm") -> tuple[np.ndarray, np.ndarray]:
         GX = np.asarray(form.G @ X)
         theta, Y = eigh(GX.T @ GX, X.T @ np.asarray(form.M @ X), check_finite=False)
         theta = np.where(theta <= 1e-15 * max(float(theta.max()), 1e-300), 0.0, theta)
-        Q[:, low] = X @ Y
+        zeros = min(form.zero_mode_count(), p)
+        Xr = X @ Y
+        if zeros < p:  # (only rigid-body modes: nothing to refine)
+            theta, Xr = refine_pairs(form, np.maximum(theta, 0.0), Xr, LOW_BLOCK_RTOL * top,
+                                     steps=REFINE_STEPS, zeros=zeros)
+        theta[:zeros] = 0.0
+        Q[:, low] = Xr
         lam[low] = theta
     rest = slice(p, lam.size)
     if p < lam.size:
@@ -142,6 +157,68 @@ def dense_modes(form: "ReciprocalForm") -> tuple[np.ndarray, np.ndarray]:
     o = np.argsort(lam, kind="stable")
     form._dense_cache = (lam[o], Q[:, o])
     return form._dense_cache
+
+
+def refine_pairs(form: "ReciprocalForm", lam: np.ndarray, Q: np.ndarray, top: float, *,
+                 steps: int = 1, rtol: float = REFINE_RTOL, zeros: int | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Sharpen eigenpairs (λ (k,) rad²/s², Q (n, k) M-orthonormal): inverse iteration at
+    each λ, then Rayleigh–Ritz, ``steps`` times at most (stopping once no positive
+    eigenvalue moves by more than ``rtol``, relative).
+
+    Spectrum slicing leaves relative eigenvalue errors ~1e-10 for modes far from a
+    slice's shift (and rigid-body vectors with elastic content ~1e-7); the dense solver
+    through the formed K leaves the bottom of a wide spectrum off by far more. One step
+    x = (K − σM)⁻¹·M·q per mode through H(ω) (the first-order form's accuracy): σ = λ
+    for an elastic mode, and for a zero eigenvalue a shift a millionth of the lowest
+    positive one (or of ``top``, rad²/s², when there is none), which damps the elastic
+    content a millionfold. Then Rayleigh–Ritz on the span of all the vectors with K
+    through its factor, which keeps close or repeated modes M-orthonormal: X is made
+    M-orthonormal (Y = X·R⁻¹, XᵀMX = RᵀR) and the Ritz pairs come from the SVD
+    G·Y = U·Σ·Vᵀ, λ = σ², vectors Y·V. Forming (G·X)ᵀ(G·X) instead puts an absolute
+    error ~ε·λ_max(window) (~1e-7 rad²/s² on a 2 kHz window) on every Ritz value, the
+    rigid-body zeros included: 3e-9 relative at 1 Hz, and whether it shows depends on
+    the BLAS kernel's rounding. The SVD's error in σ is ε·‖G·Y‖, i.e. ~ε²·λ_max on a
+    zero λ. If a refined basis is degenerate the pairs of the step before are kept.
+    Returns ``(λ (k,), Q (n, k))``, ascending.
+    """
+    from scipy.linalg import LinAlgError, cholesky, solve_triangular, svd
+
+    for _ in range(max(int(steps), 1)):
+        scale = max(float(lam.max(initial=0.0)), top)
+        if zeros is None:
+            zero = lam <= ZERO_RTOL * scale
+        else:
+            zero = np.arange(lam.size) < zeros
+        positive = lam[~zero]
+        sigma0 = 1e-6 * (float(positive.min()) if positive.size else top)
+        X = Q.copy()
+        for i in range(lam.size):
+            w = math.sqrt(sigma0) if zero[i] else math.sqrt(lam[i]) * (1 + 1e-13)
+            try:
+                x = np.real(form.solve(np.array([w]), form.M @ Q[:, i])[0])
+            except AnalyzerError:  # exactly singular at the shift: keep the vector
+                continue
+            xmx = float(x @ (form.M @ x))
+            if xmx > 0 and math.isfinite(xmx):  # (else keep the vector)
+                X[:, i] = x / math.sqrt(xmx)
+        try:
+            R = cholesky(X.T @ np.asarray(form.M @ X))  # upper, XᵀMX = RᵀR
+            Y = solve_triangular(R, X.T, trans="T").T  # Y = X·R⁻¹: YᵀMY = I
+            GY = np.asarray(form.G @ Y)
+            # fewer rows than columns (rigid-body modes): the missing singular values are 0
+            _, sv, Vt = svd(GY, full_matrices=GY.shape[0] < GY.shape[1])
+        except (LinAlgError, ValueError):
+            return lam, Q
+        sv = np.concatenate([sv, np.zeros(Vt.shape[0] - sv.size)])
+        o = np.argsort(sv)  # ascending λ
+        new, Q = sv[o] ** 2, Y @ Vt[o].T
+        moved = np.abs(new - lam) > rtol * np.maximum(new, 0.0)
+        moved &= ~zero if zeros is not None else new > ZERO_RTOL * max(float(new.max(initial=0.0)), top)
+        lam = new
+        if not moved.any():
+            break
+    return lam, Q
 
 
 def shift_solver(form: "ReciprocalForm", sigma: float):

@@ -78,9 +78,10 @@ def _winding_count(p: _Pencil, vertices: Sequence[complex], known: np.ndarray | 
     return count
 
 
-def _region(lo: float, hi: float) -> list[complex]:
-    """The search trapezoid T (z units), counter-clockwise."""
-    return [lo * (1 + 1j), hi * (1 + 1j), hi * (-1 + 1j), lo * (-1 + 1j)]
+def _region(lo: float, hi: float, slope: float = 1.0) -> list[complex]:
+    """The search trapezoid T = {lo ≤ Im z ≤ hi, |Re z| ≤ slope·Im z} (z units),
+    counter-clockwise."""
+    return [lo * (slope + 1j), hi * (slope + 1j), hi * (-slope + 1j), lo * (-slope + 1j)]
 
 
 def _inside(poly: Sequence[complex], z: complex, rtol: float = 0.0) -> bool:

@@ -21,7 +21,7 @@ Method (:func:`find_resonances`):
      region whose count is not matched is split and searched again.
 
 2. **Independent count** of the eigenvalues in the search region
-   ``T = {s : ω_lo ≤ Im s ≤ ω_hi, |Re s| ≤ Im s}`` (every mode with ``Q > 1/√2``): the
+   ``T = {s : ω_lo ≤ Im s ≤ ω_hi, |Re s| ≤ Im s}`` (every mode with ``|Q| ≥ 1/√2``): the
    argument principle on ``det A(s)`` from LU factorisations along the boundary of
    ``T``. In the dense path the QZ eigenvalues are divided out first
    (``g = det A / Π(s − s_k)``), so that ``g`` winds only around what QZ missed (a
@@ -57,6 +57,17 @@ A degenerate eigenspace gets a deterministic basis: each basis mode is 1 at its 
 pivot node (chosen by column-pivoted QR) and 0 at the other modes' pivot nodes, then
 normalised as above.
 
+What is listed, counted and certified is one set: the eigenvalues in the search
+region, a closed one (its edges moved out by 1e-10 relative, and the counts taken
+there, so that a mode exactly at ``fmin`` or ``fmax`` is in). The region is T, every
+mode with ``|Q| ≥ 1/√2``; in the dense path it is widened to ``|Re s| ≤ k·Im s``
+(``ResonanceResult.region_slope`` = k) to take in each heavily damped or growing
+mode QZ finds in the band (up to k = :data:`MAX_SLOPE`, ζ ≤ 0.9999995), so that an
+oscillating mode of a damped mechanical analog (ζ < 1) is listed, counted and
+certified like the others. A natural frequency in the band outside the region
+(sparse path: ``|Q| < 1/√2``) is neither listed nor counted; where the eigen-analysis
+sees one, ``warnings`` names it.
+
 Zero-frequency eigenvalues (rigid-body modes of a mechanical analog, inductor loops,
 capacitor cut-sets) are never resonances; with ``fmin = 0`` the band starts at
 ``1e-6·fmax``.
@@ -84,6 +95,13 @@ DENSE_EIG_LIMIT = 500
 PARTICIPATION_WARN = 1e-6
 #: the band's lower edge when fmin = 0, as a fraction of fmax
 LOW_EDGE = 1e-6
+#: widest search region of the dense path, |Re s| ≤ MAX_SLOPE·Im s (ζ ≤ 0.9999995)
+MAX_SLOPE = 1e3
+
+
+def _q_text(slope: float) -> str:
+    """The region's damping limit in words: ``|Q| >= 0.707`` for slope 1."""
+    return f"|Q| >= {math.hypot(1.0, slope) / (2 * slope):.3g}"
 
 
 def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float, *,
@@ -147,7 +165,9 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
         # a reciprocal form certifies a regular pencil (independent constraints, a
         # nonsingular mass matrix and massless block): the graph checks suffice
         check(circuit, matrix=not (form is not None and form.certifies_regular))
-    f_lo = max(fmin_hz, LOW_EDGE * fmax_hz)
+    # the floor only replaces fmin = 0 (a given fmin > 0 below 1e-6·fmax is kept: it cut
+    # the lowest modes of random beams whose frequencies span more than 1e6)
+    f_lo = fmin_hz if fmin_hz > 0 else LOW_EDGE * fmax_hz
     if form is not None:
         result = ResonanceResult([], [], fmin_hz=f_lo, fmax_hz=fmax_hz)
         if form.n == 0:
@@ -190,6 +210,13 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
         clusters, zero, unstable, finite = _dense_eigen(p, lo, hi, notes)
         result.zero_eigenvalues = zero
         result.unstable = unstable
+        # QZ sees every finite eigenvalue: widen T to take in the heavily damped (or
+        # growing) ones it finds in the band, so that list, region and count stay one set
+        slopes = [abs(z.real) / z.imag for c in clusters for z in c.z if lo <= z.imag <= hi]
+        slope = min(max([1.0] + [x * (1 + 1e-6) for x in slopes if x <= MAX_SLOPE]), MAX_SLOPE)
+        if slope > 1.0:
+            result.region_slope = slope
+            region = _region(lo, hi, slope)
         try:
             result.count = count(region, finite)
         except _Unreliable as exc:
@@ -202,9 +229,21 @@ def find_resonances(circuit: Circuit | MnaSystem, fmin_hz: float, fmax_hz: float
     result.eigen_count = in_region
     if result.count is not None and result.count != in_region:
         notes.append(f"independent count ({result.count_method}) finds {result.count} "
-                     f"eigenvalue(s) with {f_lo:g} <= f <= {fmax_hz:g} Hz and Q > 0.707, the "
-                     f"eigen-analysis {in_region}")
-    modes = [m for m in _modes(p, clusters) if lo <= m.z.imag <= hi]
+                     f"eigenvalue(s) with {f_lo:g} <= f <= {fmax_hz:g} Hz and {_q_text(result.region_slope)}, "
+                     f"the eigen-analysis {in_region}")
+    # the list is the counted region T, exactly as eigen_count and count have it; a mode in
+    # the band outside it (dense path: beyond MAX_SLOPE) is said, not listed
+    modes, low_q = [], []
+    for m in _modes(p, clusters):
+        if _inside(region, complex(m.z)):
+            modes.append(m)
+        elif lo <= m.z.imag <= hi:
+            low_q.append(complex(m.z) * s0)
+    if low_q:
+        notes.append(f"{len(low_q)} natural frequenc{'y' if len(low_q) == 1 else 'ies'} in the band "
+                     f"outside the searched region ({_q_text(result.region_slope)}) not listed: s = "
+                     + ", ".join(f"{z.real:.6g}{z.imag:+.6g}j" for z in low_q[:10])
+                     + (" …" if len(low_q) > 10 else "") + " 1/s")
     modes.sort(key=lambda m: (m.z.imag, m.group))
     if result.unstable:
         fastest = max(result.unstable, key=lambda s: s.real)

@@ -67,6 +67,9 @@ class ResonanceResult:
     zero_eigenvalues : eigenvalues at s ≈ 0 (dense method only, else None).
     unstable : eigenvalues with Re s > 0 (1/s), dense method only.
     fmin_hz, fmax_hz : the band searched (after the fmin = 0 substitution).
+    region_slope : the search region is ``{2π·fmin ≤ Im s ≤ 2π·fmax, |Re s| ≤
+        region_slope·Im s}``: 1 (every mode with |Q| ≥ 1/√2), or wider in the dense path
+        to take in each heavily damped mode its eigen-analysis finds in the band.
     """
 
     resonances: list[Resonance]
@@ -80,6 +83,7 @@ class ResonanceResult:
     unstable: list[complex] = field(default_factory=list)
     fmin_hz: float = 0.0
     fmax_hz: float = 0.0
+    region_slope: float = 1.0
 
     @property
     def frequencies_hz(self) -> np.ndarray:
