@@ -269,7 +269,6 @@ def test_item2_random_lossless_decks_do_not_crash(seed):
     assert o.crash is None and o.error <= FAST_RTOL, (o.crash, o.error)
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(3, "item3-mna-equilibrate-refine.patch"))
 @pytest.mark.parametrize("seed, size, limit", [(1070, 51, 3e-10), (1043, 76, 1e-10)])
 def test_item3_general_path_is_equilibrated_and_refined(seed, size, limit):
     """Decks of up to 40 nodes solved by SuperLU per point (> 48 unknowns). Without

@@ -49,6 +49,7 @@ def _probes(args, circuit) -> list[str]:
 def cmd_sweep(args) -> None:
     import numpy as np
 
+    from ..analysis.sparse_sweep import SweepStats
     from ..analysis.sweep import sweep_voltages
 
     check_output_suffix(args.output, (".csv", ".json"), "-o")
@@ -56,13 +57,15 @@ def cmd_sweep(args) -> None:
     circuit, form = load_solvable(args.netlist)
     freqs = _frequency_axis(args, circuit)
     probes = _probes(args, circuit)
-    volts = sweep_voltages(circuit, freqs, probes, form=form)  # (F, P)
+    stats = SweepStats()
+    volts = sweep_voltages(circuit, freqs, probes, form=form, stats=stats)  # (F, P)
 
     if args.output and args.output.lower().endswith(".json"):
         doc = {
             "frequency_hz": freqs.tolist(),
             "voltages": {p: {"re": volts[:, k].real.tolist(), "im": volts[:, k].imag.tolist()}
                          for k, p in enumerate(probes)},
+            "solver": stats.as_dict(),
         }
         text = json.dumps(doc) + "\n"
     else:
