@@ -256,6 +256,8 @@ def _sparse_eigen(p: _Pencil, lo: float, hi: float, count: Callable[[list[comple
                 na = count(a_poly)
             except _Unreliable:
                 continue
+            if not 0 <= na <= n:  # winding numbers that do not add up: not this cut
+                continue
             queue.append((a_poly, na))
             queue.append((b_poly, n - na))
             break

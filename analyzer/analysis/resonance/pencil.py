@@ -55,8 +55,9 @@ class _Factor:
         else:
             from scipy.sparse.linalg import splu
 
-            try:
-                self.lu = splu(a.tocsc())
+            try:  # the pattern's symmetric minimum-degree order (issue 17, item 6)
+                self.lu = splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+                               options=dict(SymmetricMode=True))
             except RuntimeError:
                 raise _Singular from None
             self.diag = self.lu.U.diagonal()
