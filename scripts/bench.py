@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Benchmarks of issue 5: sweeps and resonances of beam analogs, against baselines.
+"""Benchmarks of issues 5 and 16: sweeps and resonances of beam analogs (W1–W5) and AC
+sweeps of 2-D and random networks (W10, in ``scripts/bench_w10.py``), against baselines.
 
-Workloads (the issue's W1–W5), each timed as the user sees it (a whole ``analyzer``
+Workloads, each timed as the user sees it (a whole ``analyzer``
 process) and in-process, with the baselines run side by side in the same run:
 
 - ngspice (``ngspice -b``) on the same circuit exported by :mod:`analyzer.circuit.spice`
@@ -18,6 +19,7 @@ Usage::
     python scripts/bench.py                 # full sizes, prints a table
     python scripts/bench.py --json out.json
     python scripts/bench.py --smoke         # tiny sizes (CI)
+    python scripts/bench.py --only W10      # some workloads only (comma-separated)
 
 Times are wall-clock seconds; ``per_point_ms`` is per frequency point; ``peak_mb`` is
 the peak resident memory of the process that did the work (Linux ``ru_maxrss``).
@@ -276,8 +278,15 @@ def sizes(smoke: bool) -> dict:
     return dict(w2=(150, 2000), w3=(2000, 1000), w4=2000, w5=(2000, 6000, 20000), naive_points=100)
 
 
-def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngspice: bool) -> tuple[list[Row], list[str]]:
+WORKLOADS = ("W1", "W2", "W3", "W4", "W5", "W10")
+
+
+def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngspice: bool,
+          only: set[str] | None = None, networks: set[str] | None = None) -> tuple[list[Row], list[str]]:
+    """Every workload (or those in ``only``; W10's networks restricted to ``networks``)."""
     S = sizes(smoke)
+    want = lambda w: not only or w in only  # noqa: E731
+    naive_given = naive_points is not None
     if naive_points is None:
         naive_points = 0 if full_baselines else S["naive_points"]
     rows: list[Row] = []
@@ -333,50 +342,81 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
 
     # W1: modes of the nonuniform GOPHER MARINER with a 10 % sprung mass, vs the import floor
     model = ROOT / "models" / "gopher_nonuniform_sprung10.toml"
-    wall, peak, rc, _ = run_measured([sys.executable, "-c", "import numpy, scipy.sparse"])
-    rows.append(Row("W1", "python -c 'import numpy, scipy.sparse'", wall, peak_mb=peak))
-    if model.exists():
-        rows.append(cli_row("W1", ["modes", str(model)]))
-    else:
-        rows.append(Row("W1", "analyzer (process)", None, note=f"skipped: {model.name} missing"))
+    if want("W1") or want("W10"):  # W10's whole processes are read against this floor too
+        wall, peak, rc, _ = run_measured([sys.executable, "-c", "import numpy, scipy.sparse"])
+        rows.append(Row("W1", "python -c 'import numpy, scipy.sparse'", wall, peak_mb=peak))
+    if want("W1"):
+        rows.append(cli_row("W1", ["modes", str(model)]) if model.exists() else
+                    Row("W1", "analyzer (process)", None, note=f"skipped: {model.name} missing"))
+    beams(S, want, rows, deck_file, cli_row, child_row, sweep_deck, full_baselines, naive_points, ngspice, tmp)
 
+    # W10: 2-D grids and random networks (issue 16; the random graph of issue 17 item 6)
+    if want("W10"):
+        import bench_w10
+
+        sample = naive_points if naive_given else (0 if full_baselines or smoke else 20)
+        w10_rows, w10_notes = bench_w10.w10(
+            smoke, cli, ngspice, tmp, _env(), REPEAT, TIMEOUT,
+            naive=lambda deck, wl: child_row(wl, "naive splu loop (in-process)", "naive", deck, str(sample),
+                                             scale_to=_ac_points(deck)),
+            row=Row, only=networks)
+        rows.extend(w10_rows)
+        notes.extend(w10_notes)
+    shutil.rmtree(tmp, ignore_errors=True)
+    return rows, notes
+
+
+def _ac_points(deck: str) -> int:
+    """Points of the deck's .ac line."""
+    from analyzer.circuit.netlist import parse_file
+
+    return int(parse_file(deck).ac.frequencies().size)
+
+
+def beams(S, want, rows, deck_file, cli_row, child_row, sweep_deck, full_baselines, naive_points, ngspice, tmp):
+    """W2–W5: the beam-analog workloads of issue 5 (the helpers are :func:`bench`'s)."""
     # W2: sweep, 150 sections, 2,000 points
-    n2, p2 = S["w2"]
-    d2 = sweep_deck("W2", n2, p2)
-    rows.append(child_row("W2", "reciprocal (in-process)", "recip-sweep", d2))
-    rows.append(child_row("W2", "naive splu loop (in-process)", "naive", d2,
-                          str(0 if full_baselines else min(naive_points or p2, p2)), scale_to=p2))
-    if ngspice:
-        from analyzer.circuit.netlist import parse
-        from analyzer.circuit.spice import export_ngspice
+    if want("W2"):
+        n2, p2 = S["w2"]
+        d2 = sweep_deck("W2", n2, p2)
+        rows.append(child_row("W2", "reciprocal (in-process)", "recip-sweep", d2))
+        rows.append(child_row("W2", "naive splu loop (in-process)", "naive", d2,
+                              str(0 if full_baselines else min(naive_points or p2, p2)), scale_to=p2))
+        if ngspice:
+            from analyzer.circuit.netlist import parse
+            from analyzer.circuit.spice import export_ngspice
 
-        deck = export_ngspice(parse(beam_deck(n2, p2)))
-        sp_path = deck_file(f"beam{n2}_ngspice.cir", deck)
-        wall, peak, rc, err = run_measured([ngspice, "-b", "-r", os.path.join(tmp, "w2.raw"), sp_path], cwd=tmp)
-        rows.append(Row("W2", "ngspice -b (process)", wall if rc == 0 else None, p2,
-                        1e3 * wall / p2 if rc == 0 else None, peak,
-                        "" if rc == 0 else f"failed (exit {rc}): {err.strip()[-160:]}"))
+            deck = export_ngspice(parse(beam_deck(n2, p2)))
+            sp_path = deck_file(f"beam{n2}_ngspice.cir", deck)
+            wall, peak, rc, err = run_measured([ngspice, "-b", "-r", os.path.join(tmp, "w2.raw"), sp_path], cwd=tmp)
+            rows.append(Row("W2", "ngspice -b (process)", wall if rc == 0 else None, p2,
+                            1e3 * wall / p2 if rc == 0 else None, peak,
+                            "" if rc == 0 else f"failed (exit {rc}): {err.strip()[-160:]}"))
 
-    # W3: sweep, 2,000 sections, 1,000 points
+    # W3: sweep, 2,000 sections, 1,000 points (W4 shares the deck and needs W3's naive loop)
     n3, p3 = S["w3"]
-    d3 = sweep_deck("W3", n3, p3)
-    rows.append(child_row("W3", "reciprocal sweep (in-process)", "recip-sweep", d3))
-    rows.append(child_row("W3", "reciprocal, every point solved (in-process)", "recip-sweep", d3, "direct"))
-    rows.append(child_row("W3", "naive splu loop (in-process)", "naive", d3,
-                          str(0 if full_baselines else naive_points), scale_to=p3))
+    d3 = None
+    if want("W3") or want("W4"):
+        d3 = sweep_deck("W3", n3, p3)
+        rows.append(child_row("W3", "reciprocal sweep (in-process)", "recip-sweep", d3))
+        rows.append(child_row("W3", "reciprocal, every point solved (in-process)", "recip-sweep", d3, "direct"))
+        rows.append(child_row("W3", "naive splu loop (in-process)", "naive", d3,
+                              str(0 if full_baselines else naive_points), scale_to=p3))
 
     # W4: every resonance of the 2,000-section deck (whole band). The highest mode of the
     # lumped beam is below ω = 4·√(EI/μ)/Δx² (the second difference has norm ≤ 4);
     # fmin = 0 makes the band start at 1e-6·fmax, below the first elastic mode.
-    n4 = S["w4"]
-    d4 = d3 if n4 == n3 else deck_file(f"beam{n4}.cir", beam_deck(n4, 10))
-    top = 1.1 * NU * 4 * (EI / MU) ** 0.5 / (LENGTH / n4) ** 2 / (2 * math.pi)
-    rows.append(cli_row("W4", ["resonances", d4, "--start", "0", "--stop", f"{top:.6g}"]))
-    rows.append(child_row("W4", "resonances (in-process)", "resonances", d4, f"0:{top:.6g}"))
-    rows.append(child_row("W4", "reciprocal eigen (in-process)", "recip-eigen", d4, f"{1e-6 * top:.6g}:{top:.6g}"))
+    if want("W4"):
+        n4 = S["w4"]
+        d4 = d3 if n4 == n3 else deck_file(f"beam{n4}.cir", beam_deck(n4, 10))
+        top = 1.1 * NU * 4 * (EI / MU) ** 0.5 / (LENGTH / n4) ** 2 / (2 * math.pi)
+        rows.append(cli_row("W4", ["resonances", d4, "--start", "0", "--stop", f"{top:.6g}"]))
+        rows.append(child_row("W4", "resonances (in-process)", "resonances", d4, f"0:{top:.6g}"))
+        rows.append(child_row("W4", "reciprocal eigen (in-process)", "recip-eigen", d4,
+                              f"{1e-6 * top:.6g}:{top:.6g}"))
 
     # W5: resonances in a fixed band, growing N
-    for n5 in S["w5"]:
+    for n5 in S["w5"] if want("W5") else ():
         d5 = deck_file(f"beam{n5}.cir", beam_deck(n5, 10))
         rows.append(cli_row(f"W5 N={n5}", ["resonances", d5, "--start", f"{BAND_HZ[0]:g}", "--stop",
                                            f"{BAND_HZ[1]:g}"]))
@@ -384,8 +424,6 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
                               f"{BAND_HZ[0]:g}:{BAND_HZ[1]:g}"))
         rows.append(child_row(f"W5 N={n5}", "reciprocal eigen (in-process)", "recip-eigen", d5,
                               f"{BAND_HZ[0]:g}:{BAND_HZ[1]:g}"))
-    shutil.rmtree(tmp, ignore_errors=True)
-    return rows, notes
 
 
 def ratios(rows: list[Row]) -> dict:
@@ -417,6 +455,9 @@ def ratios(rows: list[Row]) -> dict:
             out[f"W5 {label} time growth {ok[0].workload[3:]} -> {ok[-1].workload[3:]} (target <= 12)"] = (
                 ok[-1].seconds / ok[0].seconds)
             out[f"W5 {label} peak MB at {ok[-1].workload[3:]} (target <= 2048)"] = ok[-1].peak_mb
+    import bench_w10
+
+    out.update(bench_w10.ratios(rows))
     return out
 
 
@@ -475,6 +516,26 @@ def table(rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
+def parse_only(p: "argparse.ArgumentParser", text: str) -> tuple[set[str] | None, set[str] | None]:
+    """``--only W2,W10`` or ``--only lc40,rlc40`` (W10 networks by name, which imply W10):
+    (workloads, networks); an unknown name is an error."""
+    if not text:
+        return None, None
+    import bench_w10
+
+    known = set(bench_w10.FULL) | {n.name for n in bench_w10.smoke_networks()}
+    only, networks = set(), set()
+    for w in (x.strip() for x in text.split(",") if x.strip()):
+        if w in known:
+            networks.add(w)
+            w = "W10"
+        if w not in WORKLOADS:
+            p.error(f"--only: unknown workload {w!r} (known: {', '.join(WORKLOADS)}; "
+                    f"W10 networks {', '.join(sorted(known))})")
+        only.add(w)
+    return only, networks or None
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--smoke", action="store_true", help="tiny sizes only (CI)")
@@ -485,6 +546,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=900.0, help="seconds allowed per process (default 900)")
     p.add_argument("--repeat", type=int, default=None,
                    help="runs per measurement, median reported (default 3; 1 with --smoke)")
+    p.add_argument("--only", metavar="W1,W10,...", default="",
+                   help=f"run only these workloads ({', '.join(WORKLOADS)}); W10 networks by name too, "
+                        "e.g. --only lc40,rlc40")
     p.add_argument("--child", nargs=3, metavar=("TASK", "DECK", "ARG"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
@@ -493,11 +557,14 @@ def main(argv: list[str] | None = None) -> int:
     global TIMEOUT, REPEAT
     TIMEOUT = args.timeout
     REPEAT = args.repeat if args.repeat is not None else (1 if args.smoke else 3)
-    rows, notes = bench(args.smoke, args.full_baselines, args.naive_points, args.no_ngspice)
+    only, networks = parse_only(p, args.only)
+    rows, notes = bench(args.smoke, args.full_baselines, args.naive_points, args.no_ngspice, only, networks)
     r = ratios(rows)
     print(table(rows))
     print()
     for k, v in r.items():
+        if v is None and only:  # a workload not run
+            continue
         print(f"  {k}: {'-' if v is None else format(v, '.4g')}")
     for n in notes:
         print(f"note: {n}")
