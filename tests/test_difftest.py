@@ -9,9 +9,9 @@ Three parts:
    ``DIFFTEST_DECKS=600`` for a large run, or run ``cd tests && python -m difftest.run``
    for the statistics table. The 40-digit roots need mpmath (``pip install mpmath``);
    without it the roots stay double precision and the accuracy tests are skipped;
-3. the minimised decks of every item of issue 17 as regression tests. They fail on the
-   code of this commit and are marked ``xfail(strict=True)`` until the fixes
-   (proposals/*.patch) land: then remove the marks.
+3. the minimised decks of every item of issue 17 as regression tests. Those of item 5 (the
+   dialect) fail on this code and are marked ``xfail(strict=True)`` until its fix lands:
+   then remove the marks.
 """
 from __future__ import annotations
 
@@ -193,7 +193,7 @@ def test_sample_band_edges_keep_their_modes(sample):
 
 
 # ---- 3. regression decks of issue 17 -------------------------------------------------------
-ITEM = "issue 17 item {}: fails on this code; the fix is proposals/{}"
+ITEM = "issue 17 item {}: fails on this code until its fix ({}, prototyped in commit bbf96a4) lands"
 
 
 def test_item1_fast_path_with_capacitors_only_between_nodes():
