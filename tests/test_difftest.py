@@ -282,6 +282,22 @@ def test_item3_general_path_is_equilibrated_and_refined(seed, size, limit):
     assert o.error <= limit, o.error
 
 
+def test_item3_reciprocal_dense_solves_are_equilibrated_and_refined():
+    """The lossless path's batched dense solve of H(ω) (a 23-DOF reciprocal deck, 3
+    points): unscaled, its inductor rows (≈ 1/L) and mass rows (≈ ω·C) differ by many
+    orders at 10 Hz and the plain LU was 1.2e-7 off the oracle (the general path 3e-14);
+    equilibrated and refined 4e-13. The limit sits ≥ 100x from both sides."""
+    from analyzer.analysis.sparse_sweep import SweepStats
+
+    d = generator.draw(1071, oracle.well_posed, max_nodes=40)
+    m = oracle.assemble(d.elements, d.nodes)
+    f = np.geomspace(d.fstart * 1.0173, d.fstop * 0.9871, 3)
+    st = SweepStats()
+    v = adapter.sweep_voltages(adapter.parse(d.text), f, d.probes, stats=st)
+    assert st.method == "reciprocal-direct"
+    assert run.point_errors(v, oracle.solve(m, f, d.probes), run.drive(d)).max() <= 1e-10
+
+
 @pytest.mark.parametrize("seed", [179, 231, 326, 531])
 def test_item4_inertia_count_is_right_next_to_a_mode(seed):
     """The count below f·(1 ∓ δ), f the deck's one root (40 digits where mpmath is

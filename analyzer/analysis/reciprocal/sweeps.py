@@ -101,13 +101,7 @@ def z_rows(form: "ReciprocalForm", omega: np.ndarray, b: np.ndarray) -> np.ndarr
     qpos = form._q_pos
     real = not np.any(b[:, 1])  # the usual drive: real phasors, one right-hand side
     if nh <= DENSE_SWEEP_N:
-        H0, H1 = form._H0.toarray(), form._H1.toarray()
-        A = H0[None] + omega[:, None, None] * H1[None]
-        try:
-            z = np.linalg.solve(A, np.broadcast_to(b, (omega.size,) + b.shape))
-        except np.linalg.LinAlgError:
-            raise SingularCircuitError("the circuit is singular at a sweep frequency "
-                                       "(exactly a resonance)") from None
+        z = _dense_solve(form._H0.toarray(), form._H1.toarray(), omega, b)
         return z[:, qpos, 0] if real else z[:, qpos, 0] + 1j * z[:, qpos, 1]
     out = np.empty((omega.size, n), dtype=float if real else complex)
     if form._hbw <= BAND_MAX:
@@ -138,6 +132,49 @@ def z_rows(form: "ReciprocalForm", omega: np.ndarray, b: np.ndarray) -> np.ndarr
                 f"the circuit is singular at {wi / (2 * math.pi):.6g} Hz (exactly a resonance)") from None
         out[i] = x[qpos, 0] if real else x[qpos, 0] + 1j * x[qpos, 1]
     return out
+
+
+def _dense_solve(H0: np.ndarray, H1: np.ndarray, omega: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x = (H0 + ω·H1)⁻¹·b at each ω: (F, N_H, 2). A batched dense LU of the equilibrated
+    matrices (powers-of-two row and column scaling), each point refined while its
+    componentwise backward error is above 4ε and halves (LAPACK ?gerfs's rule), as the
+    general path does: at low ω the inductor rows (≈ 1/L) and mass rows (≈ ω·C) of an
+    unscaled H differ by many orders and a plain LU lost ~1e-7 (issue 17, 40-node decks)."""
+    from ..sparse_sweep import REFINE_BERR, REFINE_STEPS, equilibration_factors
+
+    F = omega.size
+    A = H0[None] + omega[:, None, None] * H1[None]
+    absA = np.abs(H0)[None] + np.abs(omega)[:, None, None] * np.abs(H1)[None]
+    r, c = equilibration_factors(absA)
+    As = r[:, :, None] * A * c[:, None, :]
+    bb = np.broadcast_to(b, (F,) + b.shape)
+
+    def solve(rhs: np.ndarray) -> np.ndarray:
+        return c[:, :, None] * np.linalg.solve(As, r[:, :, None] * rhs)
+
+    def berr(x: np.ndarray) -> np.ndarray:
+        res = np.abs(bb - A @ x)
+        den = absA @ np.abs(x) + np.abs(bb)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.where(den > 0, res / den, np.where(res > 0, np.inf, 0.0))
+        return q.max(axis=(1, 2))
+
+    try:
+        x = solve(bb)
+    except np.linalg.LinAlgError:
+        raise SingularCircuitError("the circuit is singular at a sweep frequency "
+                                   "(exactly a resonance)") from None
+    be = berr(x)
+    for _ in range(REFINE_STEPS):
+        if not np.any(be > REFINE_BERR):
+            break
+        xn = x + solve(bb - A @ x)
+        bn = berr(xn)
+        better = (bn <= 0.5 * be) & (be > REFINE_BERR)
+        if not better.any():
+            break
+        x[better], be[better] = xn[better], bn[better]
+    return x
 
 
 def sweep_modal(form: "ReciprocalForm", omega: np.ndarray, Tp: sp.csr_matrix) -> np.ndarray:
