@@ -125,7 +125,9 @@ def check_ngspice(deck, circuit) -> tuple[Outcome, Outcome]:
             raw = adapter.ngspice.run_ac(exported)
         f = raw.frequency_hz
         vs = np.stack([raw.voltage(p) for p in deck.probes], axis=1)
-        if np.all(np.isfinite(vs)):
+        # the frequencies too: a run gave seed 89 a NaN error once (not reproduced), as a
+        # non-finite frequency vector would
+        if np.all(np.isfinite(vs)) and np.all(np.isfinite(f)) and f.size:
             break
     else:
         bad = Outcome(refused="ngspice wrote non-finite values (twice)")
@@ -272,7 +274,9 @@ def summarize(results) -> dict:
                 elif o.refused:
                     s["refused"] += 1
                 elif o.error is not None:
-                    s["errors"].append(o.error)
+                    # a NaN error counts as the worst there is (it must not hide from the
+                    # counts or poison the median)
+                    s["errors"].append(o.error if o.error == o.error else math.inf)
                     s["seeds"].append(deck.seed)
                     s["gt1e-6"] += o.error > 1e-6
                     s["gt1e-9"] += o.error > 1e-9
