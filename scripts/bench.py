@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Benchmarks of issues 5 and 13: sweeps, resonances and modes of beam models, against baselines.
+"""Benchmarks: sweeps, resonances and modes of beam models, AC sweeps of general networks,
+against baselines.
 
 Workloads (issue 5's W1–W5, issue 11's W6, issue 12's W7, issue 13's W8, issue 15's W9 scale
-check), each timed as the user sees it (a whole ``analyzer`` process) and in-process, with the
+check, issue 16's W10 networks that are not ladders, in ``scripts/bench_w10.py``), each timed as the user sees it (a whole ``analyzer`` process) and in-process, with the
 baselines run side by side in the same run:
 
 - ngspice (``ngspice -b``) on the same circuit exported by :mod:`analyzer.circuit.spice`
@@ -25,7 +26,8 @@ Usage::
     python scripts/bench.py                 # full sizes, prints a table
     python scripts/bench.py --json out.json
     python scripts/bench.py --smoke         # tiny sizes (CI)
-    python scripts/bench.py --only W9       # one workload
+    python scripts/bench.py --only W9       # some workloads only (comma-separated)
+    python scripts/bench.py --only lc40     # W10 networks by name
 
 W9 (issue 15) is a 1,000,000-element LC ladder (500,000 capacitors to ground, the
 inductors between them): ``analyzer resonances`` over a band of its 20 lowest modes and
@@ -449,9 +451,14 @@ def w8_files(directory: str, n: int, inline: bool = False) -> str:
     return toml
 
 
+WORKLOADS = ("W1", "W2", "W3", "W4", "W5", "W6", "W7", "W8", "W9", "W10")
+
+
 def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngspice: bool,
-          only: set[str] | None = None) -> tuple[list[Row], list[str]]:
+          only: set[str] | None = None, networks: set[str] | None = None) -> tuple[list[Row], list[str]]:
+    """Every workload (or those in ``only``; W10's networks restricted to ``networks``)."""
     S = sizes(smoke)
+    naive_given = naive_points is not None
 
     def want(workload: str) -> bool:
         return only is None or workload in only
@@ -604,6 +611,19 @@ def bench(smoke: bool, full_baselines: bool, naive_points: int | None, skip_ngsp
     if want("W9"):
         # W9 (issue 15): the 1,000,000-element LC ladder
         rows.extend(w9(smoke, cli, tmp))
+
+    if want("W10"):
+        # W10: 2-D grids and random networks (issue 16; the random graph of issue 17 item 6)
+        import bench_w10
+
+        sample = naive_points if naive_given else (0 if full_baselines or smoke else 20)
+        w10_rows, w10_notes = bench_w10.w10(
+            smoke, cli, ngspice, tmp, _env(), REPEAT, TIMEOUT,
+            naive=lambda deck, wl: child_row(wl, "naive splu loop (in-process)", "naive", deck, str(sample),
+                                             scale_to=_ac_points(deck)),
+            row=Row, only=networks)
+        rows.extend(w10_rows)
+        notes.extend(w10_notes)
     shutil.rmtree(tmp, ignore_errors=True)
     return rows, notes
 
@@ -777,6 +797,34 @@ def w9(smoke: bool, cli: list[str] | None, tmp: str) -> list[Row]:
     return rows
 
 
+def _ac_points(deck: str) -> int:
+    """Points of the deck's .ac line."""
+    from analyzer.circuit.netlist import parse_file
+
+    return int(parse_file(deck).ac.frequencies().size)
+
+
+def parse_only(p: "argparse.ArgumentParser", text: str | None) -> tuple[set[str] | None, set[str] | None]:
+    """``--only W2,W10`` or ``--only lc40,rlc40`` (W10 networks by name, which imply W10):
+    (workloads, networks); an unknown name is an error."""
+    if not text:
+        return None, None
+    import bench_w10
+
+    known = set(bench_w10.FULL) | {n.name for n in bench_w10.smoke_networks()}
+    only, networks = set(), set()
+    for w in (x.strip() for x in text.split(",") if x.strip()):
+        if w in known:
+            networks.add(w)
+            w = "W10"
+        w = w.upper()
+        if w not in WORKLOADS:
+            p.error(f"--only: unknown workload {w!r} (known: {', '.join(WORKLOADS)}; "
+                    f"W10 networks {', '.join(sorted(known))})")
+        only.add(w)
+    return only, networks or None
+
+
 def ratios(rows: list[Row]) -> dict:
     """The issue's targets as measured ratios (None when a side is missing)."""
     def t(workload, variant):
@@ -897,7 +945,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=900.0, help="seconds allowed per process (default 900)")
     p.add_argument("--repeat", type=int, default=None,
                    help="runs per measurement, median reported (default 3; 1 with --smoke)")
-    p.add_argument("--only", metavar="W1,W8", help="run only these workloads (comma-separated)")
+    p.add_argument("--only", metavar="W1,W10,...",
+                   help="run only these workloads (comma-separated; W1..W10); W10 networks by name too, "
+                        "e.g. --only lc40,rlc40")
     p.add_argument("--child", nargs=3, metavar=("TASK", "DECK", "ARG"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
@@ -909,8 +959,8 @@ def main(argv: list[str] | None = None) -> int:
     global TIMEOUT, REPEAT
     TIMEOUT = args.timeout
     REPEAT = args.repeat if args.repeat is not None else (1 if args.smoke else 3)
-    only = None if not args.only else {w.strip().upper() for w in args.only.split(",")}
-    rows, notes = bench(args.smoke, args.full_baselines, args.naive_points, args.no_ngspice, only)
+    only, networks = parse_only(p, args.only)
+    rows, notes = bench(args.smoke, args.full_baselines, args.naive_points, args.no_ngspice, only, networks)
     r = ratios(rows)
     if only:
         r = {k: v for k, v in r.items() if any(k.startswith(w) for w in only)}

@@ -205,16 +205,20 @@ def damped_pole(r: float) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("r", [52.0, 60.0, 63.0])
-def test_a_mode_damped_past_q_0707_is_named_not_listed(r):
-    # 1/2 < Q < 1/sqrt(2): an eigenvalue in the band but outside the counted region and
-    # without a response peak; it was listed (and labelled "source at a node") though
-    # the count (Q > 0.707) never covered it
+def test_a_mode_damped_past_q_0707_is_counted_listed_and_said(r):
+    # 1/2 < Q < 1/sqrt(2): an eigenvalue in the band outside T = {|Re s| <= Im s}, without a
+    # response peak; it was listed (and labelled "source at a node") though the count never
+    # covered it. Now the dense search widens its region to every oscillating mode QZ finds,
+    # so list, count and region are one set, and the warnings say it shows no peak.
     f, q = damped_pole(r)
     assert 0.5 < q < 1 / math.sqrt(2)
     res = find_resonances(parse(series_rlc(r)), 1.0, 1e5)
-    assert res.resonances == [] and res.count == 0
-    assert res.warnings == [f"1 mode(s) in the band have Q <= 0.707 (near critical damping: no response "
-                            f"peak) and are not resonances: {f:.6g} Hz (Q {q:.3g})"]
+    assert res.count == res.eigen_count == len(res.resonances) == 1 and res.region_slope > 1
+    (m,) = res.resonances
+    assert m.frequency_hz == pytest.approx(f, rel=1e-9) and m.q == pytest.approx(q, rel=1e-9)
+    assert not m.excited
+    assert res.warnings == [f"bench sweep: 1 mode(s) driven by the sources show no response peak (masked by a "
+                            f"neighbour or heavily damped): {f:.10g} Hz"]
 
 
 @pytest.mark.parametrize("r", [10.0, 40.0, 44.0, 44.6, 44.7, 44.72])

@@ -27,8 +27,11 @@ system's. Sylvester's law gives the eigenvalue count: #neg H(ω) = #{λ > ω²}.
 Massless degrees of freedom (rows of M that are zero, e.g. the node between a
 shear inductor and a transformer winding) are allowed: H(ω) handles them directly,
 and the small dense eigen path condenses them statically (Schur complement). A
-massless block that is singular (a node held by nothing) or a mass matrix that is
-singular without zero rows makes :func:`reciprocal_form` return ``None``.
+component of capacitors that does not reach ground (capacitors only between nodes)
+would make C_n singular without zero rows; :func:`reciprocal_form` gives each such
+component a reference node of its own, which is a massless DOF. A massless block that
+is singular (a node held by nothing) or a mass matrix still singular or
+ill-conditioned after that (κ > 1e12 diagonally scaled) makes it return ``None``.
 
 Conventions: frequencies in Hz on the API (ω = 2πf rad/s inside); arrays over
 frequency have frequency as the leading axis.
@@ -45,7 +48,8 @@ from ...errors import AnalyzerError
 from .band import _neg_pivots, _symmetric_band
 from .spectrum import dense_modes, dense_with_sliced_bottom, lambda_upper, slice_spectrum
 from .sweeps import (
-    DENSE_SWEEP_N, check_dc, check_finite, probe_matrix, rhs, sweep_direct, sweep_modal, z_rows,
+    DENSE_SWEEP_N, check_dc, check_finite, modal_verified, probe_matrix, rhs, sweep_direct, sweep_modal,
+    z_rows,
 )
 
 #: below this many DOFs the eigenproblem is solved densely
@@ -57,6 +61,9 @@ DENSE_ALL_FRACTION = 0.25
 #: modal superposition for sweeps when n <= MODAL_N and points >= MODAL_POINTS_PER_DOF * n
 MODAL_N = 200
 MODAL_POINTS_PER_DOF = 2
+#: a modal sweep must agree with direct solves at its check points to this (relative to
+#: the largest probe voltage there), else every point is solved directly
+MODAL_CHECK_RTOL = 1e-9
 #: sweeps of at least this many points of a big network try the modal split
 SPLIT_MIN_POINTS = 200
 
@@ -136,14 +143,37 @@ class ReciprocalForm:
             return self.n_massive
         omega = 2 * math.pi * f
         for k in range(4):  # nudge off an exact eigenvalue / zero pivot
-            neg = _neg_pivots(self._H(omega * (1 + 1e-12 * k * (k + 1))))
+            neg = _neg_pivots(self._H_scaled(omega * (1 + 1e-12 * k * (k + 1))))
             if neg is not None:
                 return self.n - neg
         if self.n + self.n_l <= 3000:
             from scipy.linalg import eigvalsh
 
-            return self.n - int(np.count_nonzero(eigvalsh(self._H(omega).toarray()) < 0))
+            return self.n - int(np.count_nonzero(eigvalsh(self._H_scaled(omega).toarray()) < 0))
         raise AnalyzerError(f"inertia count failed at {f:.6g} Hz")
+
+    def _H_scaled(self, omega: float) -> sp.csc_matrix:
+        """S·H(ω)·S with S diagonal, S_ii = |H_ii|^-½ (the column norm^-½ where H_ii = 0,
+        i.e. on massless DOFs): a congruence, so the inertia is H's.
+
+        H(ω)'s diagonal is ω on the inductor block and ω·m on the DOFs. With m ~ 1e-9 F
+        and ω ~ 1e6 rad/s the identity block outweighs the mass block a millionfold, and
+        rounding (ε·‖H‖) in the LDLᵀ, or in eigvalsh, swamps the eigenvalue of H that
+        changes sign at a resonance until ω is ~1e-8…1e-4 (relative) away from it:
+        counts on the wrong side of a mode, a band edge dropping it (issue 17, item 4).
+        Likewise the masses or inductances of one network spread over many decades (a
+        random beam whose frequencies span 1e6 lost its lowest modes). Scaled, every
+        diagonal entry is ±1 and the counts are right to ~1e-13 of a mode.
+        """
+        H = self._H(omega)
+        d = np.abs(H.diagonal())
+        zero = d == 0
+        if zero.any():
+            col = np.sqrt(np.asarray(H.multiply(H).sum(axis=0)).ravel())
+            d[zero] = col[zero]
+        d[d == 0] = 1.0
+        s = sp.diags(1.0 / np.sqrt(d))
+        return (s @ H @ s).tocsc()
 
     def zero_mode_count(self) -> int:
         """Number of zero eigenvalues of K − ω²M (rigid-body modes): n − rank(G).
@@ -278,7 +308,9 @@ class ReciprocalForm:
         Returns (F, P) complex for ``probes`` (node names; default every node, in
         ``nodes`` order). ``method``: ``"direct"`` solves H(ω) at each point (LAPACK
         banded LU, or one batched dense solve for small circuits), ``"modal"``
-        superposes the full set of modes (exact, O(F·modes·P)), ``"split"`` the modes
+        superposes the full set of modes (exact, O(F·modes·P); checked against direct
+        solves at three of its points, and replaced by ``"direct"`` if any is off by
+        more than :data:`MODAL_CHECK_RTOL`), ``"split"`` the modes
         near the band plus an interpolated remainder (:mod:`.modal`; it falls
         back to direct when it would not pay or does not verify), ``"auto"`` picks
         modal for long sweeps of small circuits, split for long sweeps of big ones.
@@ -306,6 +338,8 @@ class ReciprocalForm:
             else:
                 method = "direct"
         self.last_sweep_method = method
+        if self.n == 0:  # every node held at 0 V by the constraints: v = jω·T·q = 0
+            return out
         if method == "split":
             from .modal import split_sweep
 
@@ -316,9 +350,15 @@ class ReciprocalForm:
                 return check_finite(out, f)
             method = self.last_sweep_method = "direct"
         if method == "modal":
-            out[ac] = sweep_modal(self, omega[ac], Tp)
-        else:
-            out[ac] = sweep_direct(self, omega[ac], Tp)
+            try:
+                v = sweep_modal(self, omega[ac], Tp)
+            except np.linalg.LinAlgError:
+                v = None
+            if v is not None and modal_verified(self, omega[ac], v, Tp, MODAL_CHECK_RTOL):
+                out[ac] = v
+                return check_finite(out, f)
+            method = self.last_sweep_method = "direct"
+        out[ac] = sweep_direct(self, omega[ac], Tp)
         return check_finite(out, f)
 
     def solve(self, omega: np.ndarray, f: np.ndarray) -> np.ndarray:

@@ -101,13 +101,7 @@ def z_rows(form: "ReciprocalForm", omega: np.ndarray, b: np.ndarray) -> np.ndarr
     qpos = form._q_pos
     real = not np.any(b[:, 1])  # the usual drive: real phasors, one right-hand side
     if nh <= DENSE_SWEEP_N:
-        H0, H1 = form._H0.toarray(), form._H1.toarray()
-        A = H0[None] + omega[:, None, None] * H1[None]
-        try:
-            z = np.linalg.solve(A, np.broadcast_to(b, (omega.size,) + b.shape))
-        except np.linalg.LinAlgError:
-            raise SingularCircuitError("the circuit is singular at a sweep frequency "
-                                       "(exactly a resonance)") from None
+        z = _dense_solve(form._H0.toarray(), form._H1.toarray(), omega, b)
         return z[:, qpos, 0] if real else z[:, qpos, 0] + 1j * z[:, qpos, 1]
     out = np.empty((omega.size, n), dtype=float if real else complex)
     if form._hbw <= BAND_MAX:
@@ -140,6 +134,49 @@ def z_rows(form: "ReciprocalForm", omega: np.ndarray, b: np.ndarray) -> np.ndarr
     return out
 
 
+def _dense_solve(H0: np.ndarray, H1: np.ndarray, omega: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x = (H0 + ω·H1)⁻¹·b at each ω: (F, N_H, 2). A batched dense LU of the equilibrated
+    matrices (powers-of-two row and column scaling), each point refined while its
+    componentwise backward error is above 4ε and halves (LAPACK ?gerfs's rule), as the
+    general path does: at low ω the inductor rows (≈ 1/L) and mass rows (≈ ω·C) of an
+    unscaled H differ by many orders and a plain LU lost ~1e-7 (issue 17, 40-node decks)."""
+    from ..sparse_sweep import REFINE_BERR, REFINE_STEPS, equilibration_factors
+
+    F = omega.size
+    A = H0[None] + omega[:, None, None] * H1[None]
+    absA = np.abs(H0)[None] + np.abs(omega)[:, None, None] * np.abs(H1)[None]
+    r, c = equilibration_factors(absA)
+    As = r[:, :, None] * A * c[:, None, :]
+    bb = np.broadcast_to(b, (F,) + b.shape)
+
+    def solve(rhs: np.ndarray) -> np.ndarray:
+        return c[:, :, None] * np.linalg.solve(As, r[:, :, None] * rhs)
+
+    def berr(x: np.ndarray) -> np.ndarray:
+        res = np.abs(bb - A @ x)
+        den = absA @ np.abs(x) + np.abs(bb)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.where(den > 0, res / den, np.where(res > 0, np.inf, 0.0))
+        return q.max(axis=(1, 2))
+
+    try:
+        x = solve(bb)
+    except np.linalg.LinAlgError:
+        raise SingularCircuitError("the circuit is singular at a sweep frequency "
+                                   "(exactly a resonance)") from None
+    be = berr(x)
+    for _ in range(REFINE_STEPS):
+        if not np.any(be > REFINE_BERR):
+            break
+        xn = x + solve(bb - A @ x)
+        bn = berr(xn)
+        better = (bn <= 0.5 * be) & (be > REFINE_BERR)
+        if not better.any():
+            break
+        x[better], be[better] = xn[better], bn[better]
+    return x
+
+
 def sweep_modal(form: "ReciprocalForm", omega: np.ndarray, Tp: sp.csr_matrix) -> np.ndarray:
     """v(ω) = jω·[Σ_i T_P·q_i·(q_iᵀ·Tᵀi)/(λ_i − ω²) + T_P·x_static].  (F, P) complex.
 
@@ -162,3 +199,25 @@ def sweep_modal(form: "ReciprocalForm", omega: np.ndarray, Tp: sp.csr_matrix) ->
     with np.errstate(divide="ignore", invalid="ignore"):
         R = 1.0 / (lam[None, :] - (omega ** 2)[:, None])  # (F, k)
     return (1j * omega)[:, None] * ((R * part[None, :]) @ S.T + st[None, :])
+
+
+def modal_verified(form: "ReciprocalForm", omega: np.ndarray, v: np.ndarray, Tp: sp.csr_matrix,
+                   rtol: float) -> bool:
+    """Whether a modal sweep ``v`` (F, P) at ``omega`` (F,) rad/s agrees with direct solves
+    of H(ω) at (up to) three of its points — in each third of the list, the one farthest
+    (relatively) from every mode — to ``rtol`` of the largest probe voltage there (the
+    modal split's check). A wrong modal sum cannot be returned unnoticed."""
+    lam = form._modal_cache[0] if form._modal_cache is not None else np.zeros(0)
+    s = omega * omega
+    if lam.size:
+        gap = np.min(np.abs(s[:, None] - lam[None, :]) / np.maximum(lam[None, :], s[:, None]), axis=1)
+    else:
+        gap = np.ones(s.size)
+    picks = [int(part[np.argmax(gap[part])]) for part in np.array_split(np.arange(s.size), 3) if part.size]
+    try:
+        direct = sweep_direct(form, omega[picks], Tp)
+    except SingularCircuitError:
+        return False
+    scale = np.max(np.abs(direct), axis=1)
+    err = np.max(np.abs(v[picks] - direct), axis=1)
+    return bool(np.all(err <= rtol * np.maximum(scale, np.finfo(float).tiny)))
