@@ -42,8 +42,12 @@ TWO_PI = 2.0 * math.pi
 SLICE_MAX = 48
 #: a Ritz pair is kept when its residual ‖OP·x − θx‖_M is below this × |θ|
 LANCZOS_RTOL = 1e-12
-#: a residual ‖Kq − λMq‖ above this × ‖|G|ᵀ|G||q|‖ + λ‖|M||q|‖ (its rounding level) is an error
-RESIDUAL_RTOL = 1e-10
+#: a residual ‖Kq − λMq‖ above this × ‖|G|ᵀ|G||q|‖ + λ‖|M||q|‖ (its rounding level) is an error.
+#: Not 1e-10: LAPACK's own eigenvectors (scipy eigh of the condensed K, M) of a made-up 40-section
+#: beam whose properties scatter by e^N(0, 2.5) reach 2.2e-10 by this measure, and the band
+#: solver's 5.6e-10 there (a spectrum spanning 1e6) was refused although it agrees with the
+#: analog to 1e-9; a Ritz pair that has not converged is orders of magnitude above either
+RESIDUAL_RTOL = 1e-8
 
 def _lanczos(system: BandedSystem, sigma: float, lo: float, hi: float, want: int
              ) -> tuple[np.ndarray, np.ndarray]:
