@@ -3,6 +3,7 @@ exit status 2, no output file. Each case here is an input that once escaped as a
 uncaught exception (or a wrong answer) from the CLI."""
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 
@@ -163,7 +164,13 @@ def test_dec_points_end_on_an_off_grid_fstop():
     assert f.size == 30 and f[-1] == 999.5
     assert f[1] == pytest.approx(999.5 ** (1 / 29), rel=1e-15)
     assert frequency_points("dec", 3, 1.0, 1.005).tolist() == [1.0]  # narrower than one step
-    assert frequency_points("dec", 10, 1.0, 1000.0)[-1] == 1000.0
+    # the points are accumulated f <- f·r as ngspice's C loop does, not fstart·r**k
+    f = frequency_points("dec", 10, 1.0, 1000.0)
+    r, x, expected = math.exp(math.log(1000.0) / 30), 1.0, []
+    for _ in range(31):
+        expected.append(x)
+        x *= r
+    assert f.tolist() == expected and f[-1] == 1000.000000000002  # (ngspice-39 prints this too)
 
 
 def test_resonance_band_from_zero_says_where_it_starts(capsys):

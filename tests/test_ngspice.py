@@ -118,6 +118,8 @@ R7 h 0 1k
 @pytest.mark.parametrize("spec", [
     "dec 10 1 999.5", "dec 10 1 1001", "dec 13 0.1 17", "dec 3 1 2.2", "dec 2500 1 10",
     "dec 20 10 1meg", "oct 12 27.5 4186", "oct 3 1 64", "lin 5 0 1k",
+    "dec 20 100 100k", "dec 7 10 47k", "dec 1 1 1meg", "dec 13 2 3", "oct 9 100 102.4k", "oct 4 5 700",
+    "lin 1000 100 100k", "lin 11 0.1 1", "lin 7 0 3k", "lin 3 100 200", "lin 1 100 200",
 ])
 def test_ac_points_are_ngspices(spec):
     # off-grid fstop: ngspice-39 stretches the dec ratio so that the last point is fstop
@@ -125,4 +127,5 @@ def test_ac_points_are_ngspices(spec):
     raw = ngspice.run_ac(export_ngspice(circuit), timeout=60)
     ours = circuit.ac.frequencies()
     assert ours.size == raw.frequency_hz.size
-    np.testing.assert_allclose(ours, raw.frequency_hz, rtol=1e-12)
+    # bit for bit: ngspice accumulates f·r (f + d), and .meas windows depend on the last bit
+    np.testing.assert_array_equal(ours, raw.frequency_hz)

@@ -104,29 +104,43 @@ class AcSpec:
 
 
 def frequency_points(spacing: str, points: int, fstart: float, fstop: float) -> np.ndarray:
-    """The frequencies (Hz) of ``.ac spacing points fstart fstop``, as ngspice steps them.
+    """The frequencies (Hz) of ``.ac spacing points fstart fstop``, bit for bit as ngspice-39.
 
-    ``lin``: ``points`` values from ``fstart`` to ``fstop`` inclusive. ``oct``: ``points``
-    per octave from ``fstart``, ratio ``2**(1/points)``, up to ``fstop`` (plus ngspice's
-    relative tolerance). ``dec``: as ngspice-39, ``floor(points·log10(fstop/fstart))``
-    equal steps from ``fstart`` to exactly ``fstop`` (about ``points`` per decade); a band
-    narrower than one step is the single point ``fstart``. Bad arguments (see
-    :func:`ac_point_count`) raise :class:`NetlistError`.
+    ngspice (``acan.c``) accumulates, one point after the other, rather than computing
+    ``fstart·r**k``: ``f <- f·r`` for dec/oct, ``f <- f + d`` for lin, from ``fstart`` while
+    ``f <= fstop + tol``. ``dec``: ``r = exp(log(fstop/fstart) / floor(points·log10(fstop/fstart)))``;
+    ``oct``: ``r = exp(log(2)/points)``; ``lin``: ``d = (fstop - fstart)/(points - 1)``;
+    ``tol = r·fstop·reltol`` (dec, oct) or ``d·reltol`` (lin), reltol = 1e-3. The rounding of
+    each product accumulates (``dec 20 100 100k`` has 999.9999999999985 at "1 kHz" and ends on
+    99999.99999999955), and ``.meas`` windows such as ``FROM=1k`` depend on it. A band with
+    no step (``fstart == fstop``, a dec band narrower than one step) is the single point
+    ``fstart``. (Not copied from ngspice-39: ``lin 2`` sweeps both ends, ngspice only fstart.)
+    Bad arguments (see :func:`ac_point_count`) raise :class:`NetlistError`.
     """
     import numpy as np
 
     count = ac_point_count(spacing, points, fstart, fstop)
     spacing = spacing.lower()
     if spacing == "lin":
-        return np.linspace(fstart, fstop, count) if count > 1 else np.array([float(fstart)])
+        delta = (fstop - fstart) / (points - 1) if points > 1 else 0.0
+        if delta == 0.0 or count == 1:
+            return np.array([float(fstart)])
+        steps = np.full(count + 2, delta)
+        steps[0] = fstart
+        f = np.add.accumulate(steps)  # sequential, as the C loop adds
+        return f[f <= fstop + delta * SPICE_RELTOL]
     steps, span, limit = _log_grid(spacing, points, fstart, fstop)
     if span == 0:
         return np.array([float(fstart)])
-    k = np.arange(count + 1)
-    if span * (count + 1) / steps < 300:
-        f = fstart * 10.0 ** (span * k / steps)
-    else:  # 10**(decades) alone would overflow (1e-300 .. 1e90)
-        f = 10.0 ** (math.log10(fstart) + span * k / steps)
     if spacing == "dec":
-        f[int(steps)] = fstop  # the stretched ratio lands here, exactly
-    return f[f <= limit]
+        ratio = fstop / fstart
+        if math.isfinite(ratio):
+            r = math.exp(math.log(ratio) / steps)
+        else:  # (1e-300 .. 1e90): ngspice's quotient overflows; the same ratio without it
+            r = math.exp((math.log(fstop) - math.log(fstart)) / steps)
+    else:
+        r = math.exp(math.log(2.0) / points)
+    factors = np.full(count + 2, r)
+    factors[0] = fstart
+    f = np.multiply.accumulate(factors)  # sequential, as the C loop multiplies
+    return f[f <= fstop + r * fstop * SPICE_RELTOL]
