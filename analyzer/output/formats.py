@@ -13,7 +13,9 @@ def fmt_float(x: float) -> str:
 def csv_text(header: list[str], table) -> str:
     """CSV of a float table [rows, columns]: each value in the shortest form that reads
     back to the same float (``repr``), a negative zero written as ``0.0``."""
-    lines = [",".join(header)]
+    # a header field with a comma (the probe ``v(a,b)``) or a quote is quoted as RFC 4180 says
+    lines = [",".join(f'"{h.replace(chr(34), chr(34) * 2)}"' if ("," in h or '"' in h) else h
+                      for h in header)]
     # x + 0.0 is +0.0 for x = -0.0 (round to nearest) and x otherwise
     lines.extend(",".join(map(repr, [x + 0.0 for x in row])) for row in table.tolist())
     return "\n".join(lines) + "\n"

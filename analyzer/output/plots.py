@@ -81,7 +81,7 @@ def sweep_figure(frequency_hz: np.ndarray, voltages: Mapping[str, np.ndarray], *
     many = len(voltages) > 8
     for node, v in voltages.items():
         v = np.asarray(v)
-        label = None if many else f"v({node})"
+        label = None if many else (node if "(" in node else f"v({node})")  # (a probe: as given)
         ax_mag.plot(frequency_hz, 20 * np.log10(np.maximum(np.abs(v), tiny)), label=label)
         ax_ph.plot(frequency_hz, np.degrees(np.angle(v)), label=label)
     if resonances:
@@ -98,6 +98,49 @@ def sweep_figure(frequency_hz: np.ndarray, voltages: Mapping[str, np.ndarray], *
     ax_mag.set_title(wrap_title(title or "AC sweep"))
     if not many or resonances:
         ax_mag.legend(loc="best")
+    return fig
+
+
+def probe_figure(frequency_hz: np.ndarray, series: Sequence[tuple[str, str, np.ndarray]], *,
+                 title: str = "", log_x: bool = False, degrees: bool = False,
+                 resonances: Sequence[float] | None = None) -> Figure:
+    """The requested quantities against frequency (Hz). ``series``: ``(label, quantity,
+    (F,) values)`` with the quantities of :mod:`analyzer.analysis.probes`. Only complex
+    values: the Bode plot of :func:`sweep_figure`. Otherwise one panel per unit: dB
+    (``vdb``; complex values as 20·log10|v|), phase (``vp``, radians unless ``degrees``;
+    complex values too), and the real quantities ``vm vr vi`` in volts."""
+    if all(q == "complex" for _, q, _ in series):
+        return sweep_figure(frequency_hz, {lab: v for lab, _, v in series},
+                            title=title, log_x=log_x, resonances=resonances)
+    tiny = np.finfo(float).tiny
+    panels: dict[str, list[tuple[str, np.ndarray]]] = {}
+    for label, q, v in series:
+        v = np.asarray(v)
+        label = label if "(" in label else f"v({label})"  # a bare node
+        if q == "complex":
+            panels.setdefault("db", []).append((label, 20 * np.log10(np.maximum(np.abs(v), tiny))))
+            ph = np.angle(v)
+            panels.setdefault("phase", []).append((label, np.degrees(ph) if degrees else ph))
+        elif q in ("db", "phase"):
+            panels.setdefault(q, []).append((label, v))
+        else:
+            panels.setdefault("volts", []).append((label, v))
+    units = {"db": "dB", "phase": "phase (degrees)" if degrees else "phase (radians)", "volts": "value (V or A)"}
+    keys = [k for k in ("db", "phase", "volts") if k in panels]
+    fig, axes = new_figure(len(keys), 1, height_in=3.0 * len(keys), sharex=True)
+    for row, key in enumerate(keys):
+        ax = axes[row, 0]
+        for label, v in panels[key]:
+            ax.plot(frequency_hz, v, label=label)
+        for f in resonances or ():
+            ax.axvline(f, color="#888888", linestyle=":", linewidth=0.9)
+        ax.set_ylabel(units[key])
+        if len(panels[key]) <= 8:
+            ax.legend(loc="best")
+    if log_x:
+        axes[0, 0].set_xscale("log")
+    axes[-1, 0].set_xlabel("frequency (Hz)")
+    axes[0, 0].set_title(wrap_title(title or "AC sweep"))
     return fig
 
 

@@ -1,0 +1,175 @@
+"""The ``sweep`` command: probe expressions (``vdb(out)``, ``i(V1)`` ...) against frequency,
+as CSV, JSON or a plot."""
+from __future__ import annotations
+
+import json
+
+from ..errors import AnalyzerError, Location
+from .common import CliError, CommandIO, check_output_suffix, load_solvable
+
+
+def frequency_axis(args, circuit):
+    """Frequencies (Hz) from the command line, defaulting piecewise to ``.ac``."""
+    from ..circuit.frequencies import frequency_points
+
+    ac = circuit.ac
+    spacing = args.spacing or (ac.spacing if ac else "lin")
+    points = args.points if args.points is not None else (ac.points if ac else 101)
+    start = args.start if args.start is not None else (ac.fstart if ac else None)
+    stop = args.stop if args.stop is not None else (ac.fstop if ac else None)
+    if start is None or stop is None:
+        raise CliError(f"{args.netlist}: no .ac line; give --start and --stop")
+    try:
+        return frequency_points(spacing, points, start, stop)
+    except AnalyzerError as exc:
+        if exc.location is not None:
+            raise
+        raise CliError(f"sweep {spacing} {points} {start:g} .. {stop:g} Hz: {exc.message}",
+                       Location(args.netlist)) from None
+
+
+def probes_of(args, circuit) -> list:
+    """The ``--probe`` expressions parsed and checked against the circuit (every node
+    voltage, bare, when none is given). A bad or unknown one is a :class:`CliError`."""
+    from ..analysis.probes import Probe, ProbeError, check_probe, parse_probe
+
+    if not args.probe:
+        return [Probe(n, "voltage", (n,), None, "complex", bare=True) for n in circuit.nodes]
+    nodes = set(circuit.nodes)
+    branches = [e.name for e in circuit if e.has_branch]
+    probes, seen = [], {}
+    for text in args.probe:
+        try:
+            p = parse_probe(text)
+            check_probe(p, nodes, branches)
+        except ProbeError as exc:
+            msg = exc.message.removeprefix(f"probe {text.strip()!r}: ")
+            raise CliError(f"--probe {text}: {msg} in {args.netlist}") from None
+        name = p.text if not p.bare else p.nodes[0]
+        if name in seen:
+            raise CliError(f"--probe {text}: given twice (as --probe {seen[name]})")
+        seen[name] = text
+        probes.append(p)
+    return probes
+
+
+def signals(circuit, freqs, probes, form):
+    """What the probes read, as an object with ``voltage(node)`` / ``current(element)``:
+    only the probed node voltages (the fast path for lossless networks) unless a probe
+    reads a branch current, which needs the general MNA solution (every unknown)."""
+    from ..analysis.probes import Signals
+    from ..analysis.sweep import sweep, sweep_voltages
+
+    if any(p.kind == "current" for p in probes):
+        return sweep(circuit, freqs)
+    nodes = list(dict.fromkeys(n for p in probes for n in p.nodes if n != "0"))
+    volts = sweep_voltages(circuit, freqs, nodes, form=form) if nodes else None  # (F, P)
+    return Signals(freqs.size, {n: volts[:, k] for k, n in enumerate(nodes)}, {})
+
+
+def probe_columns(probes, source, degrees: bool) -> list[tuple[object, object]]:
+    """``[(probe, (F,) values)]``: complex for a bare node, ``v()`` and ``i()``, float otherwise."""
+    from ..analysis.probes import ProbeError, probe_values
+
+    try:
+        return [(p, probe_values(p, source, degrees=degrees)) for p in probes]
+    except ProbeError as exc:
+        raise CliError(exc.message) from None
+
+
+def csv_columns(columns) -> tuple[list[str], list]:
+    """CSV header names and ``(F,)`` float columns: ``NODE_re, NODE_im`` for a bare node,
+    ``EXPR_re, EXPR_im`` for a complex expression, ``EXPR`` for a real one."""
+    names, data = [], []
+    for p, values in columns:
+        label = p.nodes[0] if p.bare else p.text
+        if p.is_complex:
+            names += [f"{label}_re", f"{label}_im"]
+            data += [values.real, values.imag]
+        else:
+            names.append(label)
+            data.append(values)
+    return names, data
+
+
+def json_fields(columns) -> dict:
+    """``voltages`` (bare nodes, ``{"re", "im"}``) and ``probes`` (expressions: a list of
+    numbers for a real quantity, ``{"re", "im"}`` for a complex one)."""
+    volts, exprs = {}, {}
+    for p, v in columns:
+        if p.bare:
+            volts[p.nodes[0]] = {"re": v.real.tolist(), "im": v.imag.tolist()}
+        elif p.is_complex:
+            exprs[p.text] = {"re": v.real.tolist(), "im": v.imag.tolist()}
+        else:
+            exprs[p.text] = v.tolist()
+    doc = {"voltages": volts}
+    if exprs:
+        doc["probes"] = exprs
+    return doc
+
+
+def _resonance_marks(circuit, freqs, form):
+    from ..analysis.resonance import find_resonances
+    from ..analysis.resonance.find import MAX_BAND_RATIO, MIN_BAND_HZ
+
+    if freqs.size > 1 and freqs[-1] > freqs[0] and freqs[-1] > MIN_BAND_HZ * MAX_BAND_RATIO:
+        lo = max(freqs[0], freqs[-1] / MAX_BAND_RATIO)  # the part of the axis one search resolves
+        return [r.frequency_hz for r in
+                find_resonances(circuit, lo, freqs[-1], form=form, check_topology=False).resonances]
+    return None
+
+
+def cmd_sweep(args) -> None:
+    import numpy as np
+
+    from ..output.formats import csv_text
+
+    check_output_suffix(args.output, (".csv", ".json"), "-o")
+    check_output_suffix(args.plot, (".png",), "--plot")
+    io = CommandIO(args, [args.netlist])
+    circuit, form = load_solvable(io, args.netlist)
+    freqs = frequency_axis(args, circuit)
+    probes = probes_of(args, circuit)
+    columns = probe_columns(probes, signals(circuit, freqs, probes, form), args.degrees)
+
+    if args.output and args.output.lower().endswith(".json"):
+        text = json.dumps({"frequency_hz": freqs.tolist(), **json_fields(columns)}) + "\n"
+    else:
+        names, data = csv_columns(columns)
+        table = np.empty((freqs.size, 1 + len(data)))
+        table[:, 0] = freqs
+        for k, col in enumerate(data, 1):
+            table[:, k] = col
+        text = csv_text(["frequency_hz"] + names, table)
+    fig = None
+    if args.plot:
+        from ..output import plots
+
+        spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
+        fig = plots.png_bytes(plots.probe_figure(
+            freqs, [(p.nodes[0] if p.bare else p.text, p.quantity, v) for p, v in columns],
+            title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
+            resonances=_resonance_marks(circuit, freqs, form)))
+    io.commit(text, fig)
+
+
+def add_parser(sub) -> None:
+    """Register ``sweep`` on ``sub`` (an argparse subparsers action)."""
+    from .common import add_restrict_includes, frequency, positive_int
+
+    s = sub.add_parser("sweep", help="AC sweep of a netlist: node voltages, branch currents, "
+                                     "magnitude / dB / phase against frequency")
+    s.add_argument("netlist")
+    s.add_argument("--start", type=frequency, help="start frequency, Hz (default: the .ac line)")
+    s.add_argument("--stop", type=frequency, help="stop frequency, Hz")
+    s.add_argument("--points", type=positive_int, help="points (per decade/octave for dec/oct)")
+    s.add_argument("--spacing", choices=("lin", "dec", "oct"))
+    s.add_argument("--probe", action="append", metavar="EXPR",
+                   help="what to report (repeatable; default every node voltage): NODE, v(NODE), "
+                        "v(A,B), vm() vdb() vp() vr() vi() of those, i(VNAME) / i(LNAME)")
+    s.add_argument("--degrees", action="store_true", help="vp() in degrees (default radians, as ngspice)")
+    s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.json (default: CSV on stdout)")
+    s.add_argument("--plot", metavar="FILE.png", help="plot of the probed quantities")
+    add_restrict_includes(s, ".include files")
+    s.set_defaults(func=cmd_sweep)
