@@ -17,8 +17,8 @@ from analyzer.circuit.expr import evaluate
         ("(1+2)*3", 9.0),
         ("10-4-3", 3.0),  # left-associative
         ("24/4/2", 3.0),
-        ("2**3**2", 512.0),  # right-associative power
-        ("2^3^2", 512.0),
+        ("2**3**2", 64.0),  # left-associative power, as ngspice-39 ((2^3)^2; Python says 512)
+        ("2^3^2", 64.0),
         ("-2**2", -4.0),  # power binds tighter than unary minus
         ("(-2)**2", 4.0),
         ("2**-1", 0.5),

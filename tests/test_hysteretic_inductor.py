@@ -35,7 +35,7 @@ def test_netlist_round_trip_keeps_the_loss_factor():
 
 @pytest.mark.parametrize("line, message", [
     ("L1 a 0 2m loss_factor=-0.1", "loss_factor must be >= 0"),
-    ("L1 a 0 2m loss=0.1", "unexpected"),
+    ("L1 a 0 2m loss=0.1", "unknown keyword 'loss'"),
     ("L1 a 0 2m loss_factor=abc", "loss_factor: expected a number"),
 ])
 def test_bad_loss_factors_are_errors_naming_the_line(line, message):

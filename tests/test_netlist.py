@@ -178,8 +178,15 @@ def test_all_element_kinds() -> None:
     "line, fragment",
     [
         ("R1 a 0", "too few fields"),
-        ("R1 a 0 1k ic=0", "unexpected 'ic=0'"),
-        ("L1 a 0 1m ic=0", "unexpected 'ic=0'"),
+        ("R1 a 0 1k ic=0", "unknown keyword 'ic'"),  # (IC= is a C and L keyword)
+        ("L1 a 0 1m ic=x", "IC: expected a number"),
+        ("R1 a 0 1k r=2k", "resistance is given twice"),
+        ("C1 a 0 c=1u capacitance=2u", "capacitance is given twice"),
+        ("R1 a 0 tc1=0.01", "too few fields"),
+        ("R1 a 0 1k tc1=0.01", "tc1= is not supported (temperature coefficients"),
+        ("C1 a 0 1u m=2", "m= is not supported"),
+        ("R1 a 0 2k ac=4k", "ac= is not supported"),
+        ("L1 a 0 1m nt=3", "unknown keyword 'nt'"),
         ("C1 a 0 1u 2u", "unexpected '2u'"),
         ("R1 a 0 rval", "use {rval} for a parameter"),
         ("R1 a 0 0", "resistance must be a positive number"),
@@ -249,10 +256,16 @@ def test_ignored_dot_commands_and_control_block() -> None:
         "t\n.options reltol=1e-6\n.option noacct\n.op\n.tran 1n 1u\n.dc V1 0 1 0.1\n"
         ".print ac v(a)\n.plot ac vdb(a)\n.probe\n.save all\n.temp 27\n.meas ac x max v(a)\n"
         ".model dmod D(is=1e-14)\n.ic v(a)=0\n.nodeset v(a)=0\n"
-        ".control\nrun\nlet x = v(a)\n+ garbage\nR9 not an element\n.endc\n"
+        ".control\nrun\nlet x = v(a)\n* a comment\nwrdata out.txt v(a)\n.endc\n"
         "R1 a 0 1\n"
     )
     assert [e.name for e in c] == ["R1"]
+    # each ignored kind is named once (a note the CLI prints), the .control block silently
+    notes = [(loc.line, text.split(":")[0]) for loc, text in c.parse_notes]
+    assert notes == [(2, ".options reltol"), (3, ".option noacct"), (4, ".op"), (5, ".tran"), (6, ".dc"),
+                     (7, ".print"), (8, ".plot"), (9, ".probe"), (10, ".save"), (11, ".temp"),
+                     (12, ".meas"), (13, ".model"), (14, ".ic"), (15, ".nodeset")]
+    assert all("accepted and ignored" in text for _, text in c.parse_notes)
 
 
 @pytest.mark.parametrize(
@@ -665,3 +678,14 @@ def test_beam20_netlists_are_the_same_beam() -> None:
     leaks = [e for e in spice if isinstance(e, Resistor)]
     assert len(leaks) == 41 and all(e.value == 1e12 for e in leaks)
     assert not any(isinstance(e, Resistor) for e in ours)
+
+
+def test_value_keywords_and_ic_as_ngspice() -> None:
+    # ngspice-39: r= c= l= (and resistance= ...) give the value; IC= has no effect in AC
+    c = parse("t\n.param rv=2k\nR1 a 0 r={rv}\nR2 a b resistance=3\nC1 a 0 c=1u ic=0\n"
+              "C2 b 0 2u IC=1\nL1 b 0 l=1m ic=0\nL2 a 0 inductance=2m loss_factor=0.5\n")
+    assert [(e.name, e.value) for e in c] == [("R1", 2000.0), ("R2", 3.0), ("C1", 1e-6), ("C2", 2e-6),
+                                              ("L1", 1e-3), ("L2", 2e-3)]
+    assert c["L2"].loss_factor == 0.5
+    notes = [(loc.line, text) for loc, text in c.parse_notes]
+    assert len(notes) == 1 and notes[0][0] == 5 and "IC= accepted and ignored" in notes[0][1]

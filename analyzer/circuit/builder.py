@@ -41,6 +41,9 @@ class Circuit:
         self.ac = ac
         #: free-text lines the writer emits as ``*`` comments (not part of equality)
         self.notes: list[str] = []
+        #: what the parser accepted and ignored, ``(Location, text)``, for the CLI to say on
+        #: stderr (not written back: :attr:`notes` are)
+        self.parse_notes: list = []
         self._elements: dict[str, Element] = {}
 
     # ---- container -------------------------------------------------------

@@ -9,11 +9,13 @@ Grammar (lowest to highest precedence)::
     expr   := expr ('+'|'-') expr
             | expr ('*'|'/') expr
             | ('+'|'-') expr               unary
-            | expr ('**'|'^') expr          power, right-associative
+            | expr ('**'|'^') expr          power, left-associative (ngspice-39)
             | number | name | name '(' args ')' | '(' expr ')'
 
-Power binds tighter than unary minus (``-2**2 == -4``, as in Python) and its
-right operand may carry a sign (``2^-1 == 0.5``).
+Power binds tighter than unary minus (``-2**2 == -4``) and its right operand may
+carry a sign (``2^-1 == 0.5``). As in ngspice-39 (checked: ``{2^3^2}`` and
+``{2**3**2}`` are 64 there) power is *left*-associative, unlike Python: a deck means
+what it means to ngspice.
 
 Numbers accept SPICE scale suffixes and ignore trailing unit letters exactly as
 :func:`analyzer.circuit.netlist.parse_value` does (``2k*3 == 6000``; ``1uF``). The only
@@ -208,13 +210,13 @@ def _power(x: float, y: float) -> float:
 # Pratt parser
 
 _BINARY: dict[str, tuple[int, int]] = {
-    # operator: (left binding power, right binding power); right < left => right-assoc
+    # operator: (left binding power, right binding power); right > left => left-assoc
     "+": (10, 11),
     "-": (10, 11),
     "*": (20, 21),
     "/": (20, 21),
-    "**": (40, 39),
-    "^": (40, 39),
+    "**": (40, 41),  # left-associative as ngspice-39: 2^3^2 == (2^3)^2 == 64
+    "^": (40, 41),
 }
 _UNARY_BP = 30  # between * and **: -2**2 == -(2**2)
 #: deepest nesting of parentheses, signs, powers and calls an expression may have

@@ -7,6 +7,7 @@ import argparse
 import math
 import os
 import re
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -81,6 +82,8 @@ class CommandIO:
             self.protect(reader)  # (an output is refused even when the parse fails)
         if len(circuit) == 0:  # an empty file, a title only, or everything commented out
             raise CliError("the netlist has no elements", Location(path))
+        for loc, text in circuit.parse_notes:  # what was accepted and ignored: never silently
+            print(one_line(f"{loc or path}: note: {text}", [path]), file=sys.stderr)
         return circuit
 
     def model(self, path: str):

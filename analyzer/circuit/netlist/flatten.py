@@ -2,6 +2,7 @@
 subcircuit instances, evaluating parameters and checking every element line."""
 from __future__ import annotations
 
+import math
 import re
 from collections import ChainMap
 from typing import Mapping
@@ -21,10 +22,39 @@ from .scope import _Ctx, _check_name
 from .subckt import _IDENT_RE, _split_params
 
 
-_IGNORED_DOT = frozenset({
-    ".op", ".tran", ".dc", ".print", ".plot", ".probe", ".save", ".options", ".option",
-    ".opt", ".temp", ".meas", ".measure", ".model", ".ic", ".nodeset", ".width", ".four",
-})
+#: dot-commands of other analyses or of output that do not change the AC circuit:
+#: accepted, and each kind named once on stderr (a note), never silently
+_IGNORED_DOT = {
+    ".op": "the operating point is not computed", ".tran": "transient analysis is not supported",
+    ".dc": "DC sweeps are not supported",
+    ".print": "output is chosen with --probe / -o", ".plot": "output is chosen with --probe / --plot",
+    ".probe": "output is chosen with --probe", ".save": "every vector is kept",
+    ".model": "no element here uses a model", ".ic": "initial conditions do not affect AC analysis",
+    ".nodeset": "initial guesses do not affect AC analysis", ".width": "output width",
+    ".four": "Fourier analysis (of a transient) is not supported",
+    ".meas": "measurements are not computed", ".measure": "measurements are not computed",
+    ".temp": "no element here depends on temperature (tc1/tc2 are refused)",
+}
+_OPTIONS = frozenset({".options", ".option", ".opt"})
+#: ngspice's value keywords of R, C and L
+_VALUE_KEYWORDS = {"R": ("r", "resistance"), "C": ("c", "capacitance"), "L": ("l", "inductance")}
+#: instance keywords with which ngspice changes an R, C or L value (refused: not modelled)
+_VALUE_CHANGING = {
+    "tc1": "temperature coefficients are not modelled", "tc2": "temperature coefficients are not modelled",
+    "tc": "temperature coefficients are not modelled", "temp": "temperature effects are not modelled",
+    "dtemp": "temperature effects are not modelled", "m": "multipliers are not supported",
+    "scale": "scale factors are not supported", "ac": "separate AC resistances are not supported",
+}
+
+
+def _body_params(sub) -> set[str]:
+    """Names a subcircuit body's own ``.param`` lines assign (lower-case)."""
+    names: set[str] = set()
+    for line in sub.body.lines:
+        if line.head == ".param":
+            _, pairs = _split_params(line, line.toks[1:], ".param")
+            names.update(n for n, _ in pairs)
+    return names
 
 _NONLINEAR = {
     "D": "diode", "Q": "bipolar transistor", "M": "MOSFET", "J": "JFET", "Z": "MESFET",
@@ -44,6 +74,14 @@ class _Builder(_PlainLines):
         self.circuit = circuit
         self.ac_loc: Location | None = None
         self.instances: dict[str, Location] = {}  # lower-case instance path -> X line
+        self.rshunt: tuple[float, Location] | None = None  # .options rshunt=R
+        self._noted: set[str] = set()
+
+    def note(self, key: str, loc: Location, text: str) -> None:
+        """Say once per ``key`` (on stderr, by the CLI) that input was accepted and ignored."""
+        if key not in self._noted:
+            self._noted.add(key)
+            self.circuit.parse_notes.append((loc, text))
 
     # -- values ----------------------------------------------------------------
     def value(self, tok: _Tok, line: _Line, ctx: _Ctx, what: str) -> float:
@@ -108,6 +146,8 @@ class _Builder(_PlainLines):
         if not pairs:
             raise NetlistError(".param: expected name=value", line.loc)
         for name, tok in pairs:
+            if name in ctx.fixed:  # the instance's p=v overrides the body's .param (ngspice-39)
+                continue
             ctx.env[name] = self.param_value(tok, line, ctx.env, f".param {name}")
 
     def statement(self, line: _Line, ctx: _Ctx) -> None:
@@ -142,7 +182,14 @@ class _Builder(_PlainLines):
 
     def dot(self, line: _Line, ctx: _Ctx) -> None:
         head = line.head
-        if head == ".param" or head in _IGNORED_DOT:
+        if head == ".param":
+            return
+        if head in _IGNORED_DOT:
+            self.note(head.removesuffix("ure"), line.loc,
+                      f"{line.toks[0].text}: accepted and ignored ({_IGNORED_DOT[head]})")
+            return
+        if head in _OPTIONS:
+            self.options_line(line, ctx)
             return
         if head == ".ac":
             if ctx.path:
@@ -158,6 +205,28 @@ class _Builder(_PlainLines):
             word = line.toks[0].text
             raise NetlistError(f"unsupported dot-command {word if word.isprintable() else repr(word)}",
                                line.loc)
+
+    def options_line(self, line: _Line, ctx: _Ctx) -> None:
+        """``.options``: ``rshunt=R`` is honoured (a resistor R from every node to ground, as
+        ngspice adds it; see :func:`~.parser.parse`); every other option is named in a note."""
+        pos, pairs = _split_params(line, line.toks[1:], line.toks[0].text)
+        ignored = [t.text for t in pos]
+        for name, tok in pairs:
+            if name == "rshunt":
+                if ctx.path:
+                    raise NetlistError(".options rshunt inside a .subckt", line.loc)
+                value = self.param_value(tok, line, ctx.env, ".options rshunt")
+                if not (math.isfinite(value) and value > 0):
+                    raise NetlistError(f".options rshunt must be a positive resistance, got {value!r}",
+                                       line.loc)
+                self.rshunt = (value, line.loc)
+            else:
+                ignored.append(name)
+        if ignored:
+            shown = " ".join(w if w.isprintable() else repr(w) for w in ignored)
+            self.circuit.parse_notes.append(
+                (line.loc, f"{line.toks[0].text} {shown}: accepted and ignored (solver options "
+                           "do not change the AC solution here)"))
 
     def ac_line(self, line: _Line, ctx: _Ctx) -> None:
         args = line.toks[1:]
@@ -199,12 +268,63 @@ class _Builder(_PlainLines):
             raise NetlistError(
                 f"{name}: unexpected {line.rest_after(args[n])!r} (expected '{usage}')", line.loc)
 
+    def _keywords(self, line: _Line, name: str, args: list[_Tok]) -> tuple[list[_Tok], dict[str, _Tok]]:
+        """``n1 n2 [value] key=value ...``: the positional tokens and the keywords (lower-case)."""
+        k = 0
+        while k < len(args) and not (k + 1 < len(args) and args[k + 1].kind == "="):
+            k += 1
+        pos, kw = args[:k], {}
+        while k < len(args):
+            t = args[k]
+            if t.kind != "word" or k + 2 >= len(args) or args[k + 1].kind != "=" or args[k + 2].kind == "=":
+                raise NetlistError(f"{name}: expected key=value, got {line.rest_after(t)!r}", line.loc)
+            key = t.text.lower()
+            if key in kw:
+                raise NetlistError(f"{name}: {t.text}= given twice", line.loc)
+            kw[key] = args[k + 2]
+            k += 3
+        return pos, kw
+
     def _two_terminal(self, cls: type, what: str, line: _Line, ctx: _Ctx, name: str,
                       args: list[_Tok]) -> None:
-        self.arity(line, name, args, 3, f"{name[0].upper()}name n1 n2 value")
-        n1, n2 = ctx.node(args[0], line, name), ctx.node(args[1], line, name)
-        v = self.value(args[2], line, ctx, f"{name}: {what}")
-        self.add(cls(ctx.name(name), n1, n2, v, location=line.loc))
+        """R, C and L: ``name n1 n2 value`` or ``name n1 n2 r|c|l=value`` (ngspice's value
+        keywords, also ``resistance= capacitance= inductance=``); C and L accept ``ic=``
+        (no effect on AC analysis: a note), L ``loss_factor=`` (ours). Keywords that change
+        the value in ngspice (``tc1 tc2 m scale ac temp dtemp``) are refused, not ignored."""
+        letter = name[0].upper()
+        usage = f"{letter}name n1 n2 value" + (" [loss_factor=eta]" if letter == "L" else "")
+        pos, kw = (args, {}) if len(args) == 3 else self._keywords(line, name, args)
+        value_keys = _VALUE_KEYWORDS[letter]
+        given = [k for k in kw if k in value_keys]
+        if len(pos) > 3 or (len(pos) < 3 and not given) or len(pos) < 2 or len(given) > 1 \
+                or (given and len(pos) == 3):
+            if len(pos) > 3:
+                raise NetlistError(f"{name}: unexpected {line.rest_after(pos[3])!r} (expected '{usage}')",
+                                   line.loc)
+            if len(pos) == 3 or len(given) > 1:
+                raise NetlistError(f"{name}: the {what} is given twice", line.loc)
+            raise NetlistError(f"{name}: too few fields, expected '{usage}'", line.loc)
+        n1, n2 = ctx.node(pos[0], line, name), ctx.node(pos[1], line, name)
+        v = self.value(pos[2] if len(pos) == 3 else kw.pop(given[0]), line, ctx, f"{name}: {what}")
+        eta = 0.0
+        for key, tok in kw.items():
+            if key == "ic" and letter in "CL":
+                self.value(tok, line, ctx, f"{name}: IC")  # (a bad value is still an error)
+                self.note("ic=", line.loc, f"{name}: IC= accepted and ignored (initial conditions do not "
+                                           "affect AC analysis; noted once)")
+            elif key == "loss_factor" and letter == "L":
+                eta = self.value(tok, line, ctx, f"{name}: loss_factor")
+                if eta < 0:
+                    raise NetlistError(f"{name}: loss_factor must be >= 0, got {eta!r}", line.loc)
+            elif key in _VALUE_CHANGING:
+                raise NetlistError(f"{name}: {key}= is not supported ({_VALUE_CHANGING[key]}; "
+                                   "ngspice would change the value with it)", line.loc)
+            else:
+                raise NetlistError(f"{name}: unknown keyword {key!r} (expected '{usage}')", line.loc)
+        if letter == "L":
+            self.add(Inductor(ctx.name(name), n1, n2, v, eta, location=line.loc))
+        else:
+            self.add(cls(ctx.name(name), n1, n2, v, location=line.loc))
 
     def elem_R(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
         self._two_terminal(Resistor, "resistance", line, ctx, name, args)
@@ -214,18 +334,7 @@ class _Builder(_PlainLines):
 
     def elem_L(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
         # ours: "Lname n1 n2 value loss_factor=eta", a hysteretic inductor L/(1 + j*eta)
-        usage = f"{name[0].upper()}name n1 n2 value [loss_factor=eta]"
-        eta = 0.0
-        if len(args) == 6 and args[3].kind == "word" and args[3].text.lower() == "loss_factor" \
-                and args[4].kind == "=":
-            eta = self.value(args[5], line, ctx, f"{name}: loss_factor")
-            if eta < 0:
-                raise NetlistError(f"{name}: loss_factor must be >= 0, got {eta!r}", line.loc)
-            args = args[:3]
-        self.arity(line, name, args, 3, usage)
-        n1, n2 = ctx.node(args[0], line, name), ctx.node(args[1], line, name)
-        v = self.value(args[2], line, ctx, f"{name}: inductance")
-        self.add(Inductor(ctx.name(name), n1, n2, v, eta, location=line.loc))
+        self._two_terminal(Inductor, "inductance", line, ctx, name, args)
 
     def elem_K(self, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
         self.arity(line, name, args, 3, "Kname L1 L2 k")
@@ -362,7 +471,7 @@ class _Builder(_PlainLines):
             if pname in overrides:
                 raise NetlistError(f"{name}: parameter {pname!r} given twice", line.loc)
             overrides[pname] = self.param_value(tok, line, ctx.env, f"{name}: parameter {pname}")
-        declared = {p for p, _ in sub.defaults}
+        declared = {p for p, _ in sub.defaults} | _body_params(sub)  # (ngspice-39: either)
         for pname in overrides:
             if pname not in declared:
                 raise NetlistError(f"{name}: subckt {sub.name!r} has no parameter {pname!r}", line.loc)
@@ -383,13 +492,15 @@ class _Builder(_PlainLines):
                 env[pname] = overrides[pname]
             else:
                 env[pname] = self.param_value(tok, _Line("", sub.loc), env, f".subckt {sub.name}: {pname}")
+        env.update(overrides)  # also those only a body .param assigns
         local = sub.local
         if local is None:
             local = sub.local = frozenset(
                 l.head for l in sub.body.lines
                 if not l.head.startswith(".") and not l.head.startswith("x")
             )
-        child = _Ctx(sub.body, path, dict(zip(sub.ports, nodes)), env, ctx.stack + (sub,), local)
+        child = _Ctx(sub.body, path, dict(zip(sub.ports, nodes)), env, ctx.stack + (sub,), local,
+                     frozenset(overrides))
         try:
             self.expand(child)
         except NetlistError as exc:

@@ -43,6 +43,8 @@ def parse(text: str, filename: str | None = None, *, inputs: InputReader | None 
         circuit.notes.extend(reader.notes)  # the `* analyzer:` lines (data for the commands)
         builder = _Builder(circuit)
         builder.expand(_Ctx(top, "", {}, {}))
+        if builder.rshunt is not None:  # ngspice: a resistor from every node to ground
+            _add_rshunt(circuit, *builder.rshunt)
         circuit.resolve_references()
     finally:
         if paused:
@@ -69,3 +71,18 @@ def parse_file(path: str | os.PathLike[str], *, inputs: InputReader | None = Non
     except InputError as exc:
         raise NetlistError(exc.message, exc.location) from None
     return parse(text, filename=name, inputs=inputs, max_elements=max_elements)
+
+
+def _add_rshunt(circuit: Circuit, value: float, loc) -> None:
+    """``.options rshunt=R``: ``Rshunt_<node>`` of ``value`` ohms from every node to ground
+    (ngspice's ``rshunt``), named clear of the deck's own elements."""
+    from ..elements import Resistor
+
+    taken = {e.key for e in circuit}
+    for node in circuit.nodes:
+        name, k = f"Rshunt_{node}", 1
+        while name.lower() in taken:
+            k += 1
+            name = f"Rshunt_{node}_{k}"
+        taken.add(name.lower())
+        circuit.add(Resistor(name, node, "0", value, location=loc))

@@ -23,6 +23,28 @@ MAX_LINES = 5_000_000
 NOTE_PREFIX = "analyzer:"
 
 
+#: .control commands that neither change the circuit nor run an analysis of their own
+_CONTROL_HARMLESS = frozenset({
+    "run", "print", "plot", "asciiplot", "wrdata", "write", "echo", "set", "unset",
+    "setplot", "display", "listing", "destroy", "quit", "exit", "rusage", "version",
+    "let", "meas", "measure",  # vectors computed from the results, not the circuit
+})
+
+
+def _check_control(line: str, loc: Location) -> None:
+    """A ``.control`` line must be a harmless command: ``alter``, ``reset``, loops, analyses
+    (``ac``, ``op``), ``source`` ... change what ngspice computes, and are refused rather
+    than silently ignored."""
+    word = line.split(None, 1)[0].lower()
+    if word.startswith("*") or word in _CONTROL_HARMLESS:
+        return
+    shown = word if word.isprintable() else repr(word)
+    raise NetlistError(
+        f".control command {shown!r} is not supported: it changes the circuit or runs "
+        "its own analysis in ngspice, and would be ignored here (apply the change in "
+        "the netlist, or remove it)", loc)
+
+
 class _Reader:
     """Reads files into logical lines, expanding ``.include`` and dropping
     comments (keeping ``* analyzer:`` notes) and ``.control`` blocks."""
@@ -58,6 +80,8 @@ class _Reader:
             if control is not None:
                 if lead == "." and stripped.split(None, 1)[0].lower() == ".endc":
                     control = None
+                elif lead and lead != "*":
+                    _check_control(stripped, Location(filename, lineno))
                 continue
             if not lead or lead == "*":
                 if lead and stripped[1:].lstrip().startswith(NOTE_PREFIX):

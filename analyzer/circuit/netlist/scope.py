@@ -31,6 +31,7 @@ class _Ctx:
     env: dict[str, float] | ChainMap[str, float]  # a child's own layered over its caller's
     stack: tuple[_Subckt, ...] = ()
     local: frozenset[str] = frozenset()  # lower-case element names of this body
+    fixed: frozenset[str] = frozenset()  # parameters the instance line sets (they win, as in ngspice)
 
     def __post_init__(self) -> None:
         self.prefix = f"{self.path.lower()}." if self.path else ""  # of internal nodes
