@@ -99,3 +99,24 @@ def test_every_ignored_command_is_named_on_stderr(tmp_path, capsys):
     assert [e.split(": note: ")[0] for e in err] == [f"{deck}:{n}" for n in (4, 6, 7, 8, 9, 10, 11)]
     for e, word in zip(err, ["IC=", ".options reltol", ".print", ".save", ".four", ".ic", ".temp"]):
         assert word in e and "accepted and ignored" in e
+
+
+@needs_ngspice
+def test_the_readme_deck_gives_ngspices_numbers(tmp_path, capsys):
+    # netlists/ngspice_habits.cir, as the README runs it, against ngspice on the same file
+    import csv
+    from pathlib import Path
+
+    deck = Path(__file__).resolve().parents[1] / "netlists" / "ngspice_habits.cir"
+    raw = ngspice.run_ac(deck.read_text(), timeout=60)
+    assert main(["sweep", str(deck), "--probe", "vdb(out)", "--probe", "vp(out)", "--probe", "i(V1)"]) == 0
+    out, err = capsys.readouterr()
+    assert "IC= accepted and ignored" in err
+    rows = list(csv.reader(out.splitlines()))
+    assert rows[0] == ["frequency_hz", "vdb(out)", "vp(out)", "i(V1)_re", "i(V1)_im"]
+    t = np.array(rows[1:], dtype=float)
+    np.testing.assert_array_equal(t[:, 0], raw.frequency_hz)
+    v, i = raw.voltage("out"), raw.vectors["i(v1)"]
+    np.testing.assert_allclose(t[:, 1], 20 * np.log10(np.abs(v)), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(t[:, 2], np.angle(v), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(t[:, 3] + 1j * t[:, 4], i, rtol=1e-9)

@@ -27,8 +27,10 @@ Dialect (standard SPICE unless marked *ours*):
   magnitude means 1; transient specs ``SIN(...) PULSE(...) EXP(...) PWL(...)
   SFFM(...) AM(...)`` are accepted and ignored, since only DC and AC values
   matter here), ``E``/``G`` (``name n+ n- nc+ nc- gain``), ``F``/``H``
-  (``name n+ n- Vsense gain``). Trailing tokens SPICE would accept for other
-  analyses (``ic=``, ``m=``, ``tc=``) are rejected rather than silently dropped.
+  (``name n+ n- Vsense gain``). R, C, L take ngspice's value keywords
+  (``r= resistance= c= capacitance= l= inductance=``); ``ic=`` on C and L is accepted
+  with a note (no effect on AC analysis); keywords with which ngspice changes the value
+  (``tc1 tc2 tc temp dtemp m scale``, R's ``ac=``) are rejected rather than dropped.
 * *ours*: the ideal transformer ``Nname p+ p- s+ s- ratio`` (or ``ratio=r``),
   V(p+,p-) = ratio·V(s+,s-), lossless. :func:`analyzer.circuit.spice.export_ngspice`
   expands it for ngspice.
@@ -42,8 +44,9 @@ Dialect (standard SPICE unless marked *ours*):
   global. K/F/H references to elements of the same subcircuit body are renamed
   alongside; a reference to a name not defined in the body is left unchanged
   (i.e. it names a top-level element). A subcircuit sees the parameters visible
-  at its ``X`` line, then its defaults (overridden by the instance's ``p=v``),
-  then its own ``.param`` lines.
+  at its ``X`` line, then its header defaults, then its own ``.param`` lines, and
+  the instance's ``p=v`` overrides all of these (as ngspice-39); an instance may set
+  a parameter the header declares or a body ``.param`` assigns.
 * ``.include path`` / ``.inc`` (quotes optional) is relative to the including
   file's directory (the working directory for text without a file name);
   include cycles are errors. Each file is read once (by real path) and must be a
@@ -54,10 +57,16 @@ Dialect (standard SPICE unless marked *ours*):
   is expanded).
 * ``.ac lin|dec|oct N fstart fstop`` becomes ``circuit.ac``; only one per deck.
 * ``.title text`` replaces the title.
-* Ignored silently (ngspice decks carry them, they do not change the circuit):
-  ``.control ... .endc`` blocks, ``.op .tran .dc .print .plot .probe .save
-  .options .option .opt .temp .meas .measure .model .ic .nodeset .width .four``.
-  Any other dot-command is an error.
+* Expressions: ``^`` and ``**`` are left-associative, as in ngspice-39.
+* ``.options`` / ``.option`` / ``.opt``: ``rshunt=R`` adds R from every node to ground
+  (``Rshunt_<node>``), as ngspice; the other options are accepted and ignored.
+* Accepted and ignored, each kind named once in ``Circuit.parse_notes`` (the CLI prints
+  them on stderr): ``.op .tran .dc .print .plot .probe .save .temp .meas .measure .model
+  .ic .nodeset .width .four`` and the ``.options`` other than ``rshunt``.
+* ``.control ... .endc``: output and housekeeping commands (``run print plot wrdata
+  write echo set let meas quit`` ...) are accepted silently; any other (``alter``,
+  ``reset``, loops, analyses, ``source`` ...) changes what ngspice computes and is an
+  error naming its line. Any other dot-command is an error.
 
 Modules, one stage each: :mod:`.lexer` (numbers, tokens), :mod:`.reader` (files, includes,
 continuations), :mod:`.subckt` (structure), :mod:`.scope` and :mod:`.flatten` (flattening,
