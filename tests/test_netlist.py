@@ -264,7 +264,9 @@ def test_ignored_dot_commands_and_control_block() -> None:
     notes = [(loc.line, text.split(":")[0]) for loc, text in c.parse_notes]
     assert notes == [(2, ".options reltol"), (3, ".option noacct"), (4, ".op"), (5, ".tran"), (6, ".dc"),
                      (7, ".print"), (8, ".plot"), (9, ".probe"), (10, ".save"), (11, ".temp"),
-                     (12, ".meas"), (13, ".model"), (14, ".ic"), (15, ".nodeset")]
+                     (13, ".model"), (14, ".ic"), (15, ".nodeset")]
+    # .meas is kept for the commands that run it (they name it on stderr when they do not)
+    assert [(loc.line, text) for loc, text in c.measures] == [(12, ".meas ac x max v(a)")]
     assert all("accepted and ignored" in text for _, text in c.parse_notes)
 
 

@@ -44,6 +44,13 @@ class Circuit:
         #: what the parser accepted and ignored, ``(Location, text)``, for the CLI to say on
         #: stderr (not written back: :attr:`notes` are)
         self.parse_notes: list = []
+        #: the deck's ``.step`` lines (:class:`~analyzer.circuit.netlist.steps.Step`), in order
+        self.steps: list = []
+        #: the deck's ``.meas`` / ``.measure`` lines, ``(Location, text)``, in order
+        self.measures: list = []
+        #: the parsed statements, kept when the deck may be re-expanded with other
+        #: parameter values (:func:`~analyzer.circuit.netlist.restamp`); None otherwise
+        self.statements = None
         self._elements: dict[str, Element] = {}
 
     # ---- container -------------------------------------------------------

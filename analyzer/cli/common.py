@@ -66,8 +66,10 @@ class CommandIO:
         for f in reader.files:
             self.outputs.protect(f.path)
 
-    def netlist(self, path: str):
-        """The netlist at ``path``, parsed (not empty), its files protected."""
+    def netlist(self, path: str, *, keep_statements: bool = False, uses: frozenset[str] = frozenset()):
+        """The netlist at ``path``, parsed (not empty), its files protected.
+        ``keep_statements``: see :func:`~analyzer.circuit.netlist.parse`. ``uses``: which
+        of ``"step"``, ``"meas"`` the command runs; the deck's other ones get a note."""
         from ..circuit.netlist import parse_file
 
         if Path(path).suffix.lower() == ".toml":  # read as a netlist it gives nonsense errors
@@ -77,12 +79,19 @@ class CommandIO:
                            "analog netlist", Location(path))
         reader = self.reader(path)
         try:
-            circuit = parse_file(path, inputs=reader)
+            circuit = parse_file(path, inputs=reader, keep_statements=keep_statements)
         finally:
             self.protect(reader)  # (an output is refused even when the parse fails)
         if len(circuit) == 0:  # an empty file, a title only, or everything commented out
             raise CliError("the netlist has no elements", Location(path))
-        for loc, text in circuit.parse_notes:  # what was accepted and ignored: never silently
+        notes = list(circuit.parse_notes)
+        command = getattr(self.args, "command", None) or "this command"
+        for kind, lines in (("step", circuit.steps), ("meas", circuit.measures)):
+            if lines and kind not in uses:
+                loc = lines[0].location if kind == "step" else lines[0][0]
+                notes.append((loc, f".{kind}: accepted and ignored by {command} "
+                                   "(sweep runs .step and .meas, resonances .step)"))
+        for loc, text in notes:  # what was accepted and ignored: never silently
             print(one_line(f"{loc or path}: note: {text}", [path]), file=sys.stderr)
         return circuit
 
@@ -123,7 +132,7 @@ def load_circuit(io: CommandIO, path: str):
     return circuit
 
 
-def load_solvable(io: CommandIO, path: str):
+def load_solvable(io: CommandIO, path: str, **netlist_options):
     """Parse and check a netlist; returns ``(circuit, reciprocal form or None)``.
 
     A lossless reciprocal circuit whose real symmetric form builds with triangular
@@ -132,9 +141,14 @@ def load_solvable(io: CommandIO, path: str):
     parts, current-source cut-sets, with their messages); every other circuit gets the
     full topology check, matrix rank included.
     """
+    circuit = io.netlist(path, **netlist_options)
+    return circuit, solvable_form(circuit)
+
+
+def solvable_form(circuit):
+    """Check a circuit (as :func:`load_solvable` does); its reciprocal form or None."""
     from ..analysis.topology import check
 
-    circuit = io.netlist(path)
     check(circuit, matrix=False)
     form = None
     if circuit.is_lossless():
@@ -143,7 +157,7 @@ def load_solvable(io: CommandIO, path: str):
         form = reciprocal_form(circuit)
     if form is None or not form.certifies_regular:
         check(circuit)
-    return circuit, form
+    return form
 
 
 def positive_int(text: str) -> int:

@@ -70,18 +70,46 @@ def _resonance_record(r, nu: float | None) -> dict:
 
 
 def cmd_resonances(args) -> None:
-    from ..analysis.resonance import find_resonances
+    from ..circuit.netlist import restamp
+    from .common import solvable_form
+    from .sweep_command import command_line_steps, step_label
 
     io = CommandIO(args, [args.netlist])
-    circuit, form = load_solvable(io, args.netlist)
+    circuit, form = load_solvable(io, args.netlist, keep_statements=bool(args.step),
+                                  uses=frozenset({"step"}))
+    runs = command_line_steps(args, circuit)
+    if not runs[0]:
+        io.commit(_resonance_output(args, circuit, form))
+        return
+    # one block per run: circuits built one at a time
+    if args.json:
+        docs = []
+        for params in runs:
+            c = restamp(circuit, params)
+            doc = json.loads("".join(_resonance_output(args, c, solvable_form(c))))
+            docs.append({"params": params, **doc})
+        io.commit(json.dumps({"steps": docs}, indent=1) + "\n")
+        return
+
+    def blocks():
+        for k, params in enumerate(runs):
+            c = restamp(circuit, params)
+            yield ("\n" if k else "") + f"step {step_label(params)}\n"
+            yield from _resonance_output(args, c, solvable_form(c))
+
+    io.commit(blocks())
+
+
+def _resonance_output(args, circuit, form):
+    """The pieces of the ``resonances`` output (text, or JSON with ``--json``) of one circuit."""
+    from ..analysis.resonance import find_resonances
+
     if not _reactive(circuit):  # whatever the band: say so rather than ask for one
         print(f"{args.netlist}: note: no capacitor or inductor: the circuit stores no energy and has "
               "no natural frequencies at any frequency", file=sys.stderr)
         if args.json:
-            io.commit(json.dumps({"resonances": []}, indent=1) + "\n")
-        else:
-            io.commit(f"{circuit.title or args.netlist}: 0 resonances (no capacitor or inductor)\n")
-        return
+            return [json.dumps({"resonances": []}, indent=1) + "\n"]
+        return [f"{circuit.title or args.netlist}: 0 resonances (no capacitor or inductor)\n"]
     start, stop = _band(args, circuit)
     result = find_resonances(circuit, start, stop, form=form, check_topology=False)
     if result.fmin_hz > start:  # fmin = 0: the library starts the band at 1e-6 × fmax
@@ -94,8 +122,7 @@ def cmd_resonances(args) -> None:
     if args.json:
         extra = ({"mechanical": {"nu": nu, "note": "from the deck's '* analyzer:' line: cpm = 60 Hz / nu"}}
                  if nu is not None else None)
-        io.commit(resonances_json(result.resonances, record=lambda r: _resonance_record(r, nu), extra=extra))
-        return
+        return resonances_json(result.resonances, record=lambda r: _resonance_record(r, nu), extra=extra)
     lossy = any(r.q is not None and r.q != float("inf") for r in result.resonances)
     title = (f"{circuit.title or args.netlist}: {_plural(len(result.resonances), 'resonance')} "
              f"in {start:g} .. {stop:g} Hz")
@@ -131,8 +158,7 @@ def cmd_resonances(args) -> None:
         lines.append(f"{row}  {excited}")
     head_text = "\n".join(lines) + "\n"
     if not args.voltages:
-        io.commit(head_text)
-        return
+        return [head_text]
 
     def chunks():  # one mode at a time: 500,000 nodes × 20 modes are 10 million lines
         yield head_text
@@ -146,7 +172,7 @@ def cmd_resonances(args) -> None:
                 body = "".join(f"  {n:>12}  {x:+.6f}\n" for n, x in zip(names, v.tolist()))
             yield f"\nmode {i} at {r.frequency_hz:.10g} Hz: node voltages\n" + body
 
-    io.commit(chunks())
+    return chunks()
 
 
 def _driven(circuit) -> bool:
@@ -192,6 +218,8 @@ def add_parsers(sub) -> None:
     r.add_argument("--stop", type=frequency, help="band stop, Hz")
     r.add_argument("--json", action="store_true", help="JSON output")
     r.add_argument("--voltages", action="store_true", help="also print each mode's node voltages")
+    r.add_argument("--step", action="append", metavar="SPEC",
+                   help="step a .param, as in sweep: one block of resonances per run")
     r.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
     add_restrict_includes(r, ".include files")
     r.set_defaults(func=cmd_resonances)

@@ -120,37 +120,87 @@ def _resonance_marks(circuit, freqs, form):
     return None
 
 
+def command_line_steps(args, circuit) -> list:
+    """The runs of the deck's ``.step`` lines merged with ``--step`` (``[{}]``: no step)."""
+    from ..analysis.stepping import merge_steps, step_runs_checked
+    from ..circuit.netlist.steps import parse_step
+
+    extra = []
+    for text in getattr(args, "step", None) or ():
+        try:
+            extra.append(parse_step(text, command_line=True))
+        except AnalyzerError as exc:
+            raise CliError(exc.message) from None
+    steps = merge_steps(circuit.steps, extra)
+    if not steps:
+        return [{}]
+    try:
+        return step_runs_checked(circuit, steps)
+    except AnalyzerError as exc:
+        if exc.location is None:
+            raise CliError(exc.message) from None
+        raise
+
+
+def step_label(params: dict) -> str:
+    """``rv=1000 cv=1e-06``: a run's parameters (``%g``-free: exact floats)."""
+    return " ".join(f"{k}={v!r}" for k, v in params.items())
+
+
 def cmd_sweep(args) -> None:
     import numpy as np
 
+    from ..circuit.netlist import restamp
     from ..output.formats import csv_text
+    from .common import solvable_form
 
     check_output_suffix(args.output, (".csv", ".json"), "-o")
     check_output_suffix(args.plot, (".png",), "--plot")
     io = CommandIO(args, [args.netlist])
-    circuit, form = load_solvable(io, args.netlist)
+    circuit, form = load_solvable(io, args.netlist, keep_statements=bool(args.step),
+                                  uses=frozenset({"step"}))
+    runs = command_line_steps(args, circuit)
     freqs = frequency_axis(args, circuit)
     probes = probes_of(args, circuit)
-    columns = probe_columns(probes, signals(circuit, freqs, probes, form), args.degrees)
+    results = []  # (params, columns) per run
+    for params in runs:
+        c, f = (restamp(circuit, params), None) if params else (circuit, form)
+        if params:
+            f = solvable_form(c)
+        results.append((params, probe_columns(probes, signals(c, freqs, probes, f), args.degrees)))
 
+    stepped = bool(runs[0])
     if args.output and args.output.lower().endswith(".json"):
-        text = json.dumps({"frequency_hz": freqs.tolist(), **json_fields(columns)}) + "\n"
+        docs = [{"frequency_hz": freqs.tolist(), **json_fields(cols)} for _, cols in results]
+        if stepped:
+            text = json.dumps({"steps": [{"params": p, **d} for (p, _), d in zip(results, docs)]}) + "\n"
+        else:
+            text = json.dumps(docs[0]) + "\n"
     else:
-        names, data = csv_columns(columns)
-        table = np.empty((freqs.size, 1 + len(data)))
-        table[:, 0] = freqs
-        for k, col in enumerate(data, 1):
-            table[:, k] = col
-        text = csv_text(["frequency_hz"] + names, table)
+        names = list(runs[0])
+        blocks = []
+        for params, cols in results:
+            probe_names, data = csv_columns(cols)
+            table = np.empty((freqs.size, len(names) + 1 + len(data)))
+            table[:, :len(names)] = [params[n] for n in names] if names else 0.0
+            table[:, len(names)] = freqs
+            for k, col in enumerate(data, len(names) + 1):
+                table[:, k] = col
+            blocks.append(table)
+        text = csv_text(names + ["frequency_hz"] + probe_names, np.vstack(blocks))
     fig = None
     if args.plot:
         from ..output import plots
 
         spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
+        series = []
+        for params, cols in results:
+            tag = f" {step_label(params)}" if params else ""
+            series += [((f"v({p.nodes[0]})" if p.bare and tag else p.nodes[0] if p.bare else p.text) + tag,
+                        p.quantity, v) for p, v in cols]
         fig = plots.png_bytes(plots.probe_figure(
-            freqs, [(p.nodes[0] if p.bare else p.text, p.quantity, v) for p, v in columns],
-            title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
-            resonances=_resonance_marks(circuit, freqs, form)))
+            freqs, series, title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
+            resonances=None if stepped else _resonance_marks(circuit, freqs, form)))
     io.commit(text, fig)
 
 
@@ -168,6 +218,10 @@ def add_parser(sub) -> None:
     s.add_argument("--probe", action="append", metavar="EXPR",
                    help="what to report (repeatable; default every node voltage): NODE, v(NODE), "
                         "v(A,B), vm() vdb() vp() vr() vi() of those, i(VNAME) / i(LNAME)")
+    s.add_argument("--step", action="append", metavar="SPEC",
+                   help="step a .param (repeatable, nested; as a .step line without '.step'): "
+                        "'NAME start stop incr', '[param] NAME list v1 v2 ...', "
+                        "'dec|oct NAME start stop n'; replaces the deck's .step of NAME")
     s.add_argument("--degrees", action="store_true", help="vp() in degrees (default radians, as ngspice)")
     s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.json (default: CSV on stdout)")
     s.add_argument("--plot", metavar="FILE.png", help="plot of the probed quantities")

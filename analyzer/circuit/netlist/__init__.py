@@ -74,9 +74,9 @@ element lines), :mod:`.fastpath` (plain lines), :mod:`.parser` (entry points),
 :mod:`.writer`.
 """
 from .lexer import parse_value
-from .parser import parse, parse_file
+from .parser import parse, parse_file, restamp
 from .reader import MAX_LINES, MAX_NESTING
 from .subckt import MAX_ELEMENTS
 from .writer import write
 
-__all__ = ["MAX_ELEMENTS", "MAX_LINES", "MAX_NESTING", "parse", "parse_file", "parse_value", "write"]
+__all__ = ["MAX_ELEMENTS", "MAX_LINES", "MAX_NESTING", "parse", "parse_file", "parse_value", "restamp", "write"]

@@ -19,6 +19,7 @@ from .fastpath import _PLAIN_ELEMENTS, _nonlinear_word, _PlainLines
 from .lexer import _Line, _Tok, parse_value
 from .reader import MAX_NESTING
 from .scope import _Ctx, _check_name
+from .steps import parse_step
 from .subckt import _IDENT_RE, _split_params
 
 
@@ -32,7 +33,6 @@ _IGNORED_DOT = {
     ".model": "no element here uses a model", ".ic": "initial conditions do not affect AC analysis",
     ".nodeset": "initial guesses do not affect AC analysis", ".width": "output width",
     ".four": "Fourier analysis (of a transient) is not supported",
-    ".meas": "measurements are not computed", ".measure": "measurements are not computed",
     ".temp": "no element here depends on temperature (tc1/tc2 are refused)",
 }
 _OPTIONS = frozenset({".options", ".option", ".opt"})
@@ -190,6 +190,14 @@ class _Builder(_PlainLines):
             return
         if head in _OPTIONS:
             self.options_line(line, ctx)
+            return
+        if head in (".step", ".meas", ".measure"):
+            if ctx.path:
+                raise NetlistError(f"{line.toks[0].text} inside a .subckt", line.loc)
+            if head == ".step":
+                self.circuit.steps.append(parse_step(line.text, line.loc))
+            else:
+                self.circuit.measures.append((line.loc, line.text))
             return
         if head == ".ac":
             if ctx.path:

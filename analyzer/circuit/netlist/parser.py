@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import gc
 import os
+from dataclasses import dataclass
+from typing import Mapping
 
 from ...errors import NetlistError
 from ...inputs import InputError, InputReader
@@ -14,7 +16,8 @@ from .subckt import MAX_ELEMENTS, _collect, check_element_budget
 
 
 def parse(text: str, filename: str | None = None, *, inputs: InputReader | None = None,
-          max_elements: int = MAX_ELEMENTS, max_lines: int = MAX_LINES) -> Circuit:
+          max_elements: int = MAX_ELEMENTS, max_lines: int = MAX_LINES,
+          keep_statements: bool = False) -> Circuit:
     """Parse netlist ``text`` into a flat :class:`Circuit`.
 
     ``filename`` is used in error locations and as the base directory for
@@ -23,7 +26,9 @@ def parse(text: str, filename: str | None = None, *, inputs: InputReader | None 
     (checked before any subcircuit is expanded) and ``max_lines`` the logical lines with
     includes expanded. Raises :class:`NetlistError` with ``Location(file, line)``.
     Comment lines ``* analyzer: ...`` (written by ``analyzer build``) are kept in
-    ``Circuit.notes``; every other comment is dropped.
+    ``Circuit.notes``; every other comment is dropped. The statements are kept in
+    ``Circuit.statements`` (for :func:`restamp`) when the deck has ``.step`` lines or
+    ``keep_statements`` is true.
     """
     # The parse allocates a few objects per line and keeps nearly all of them: the
     # cyclic garbage collector would only rescan them again and again (about a
@@ -39,13 +44,10 @@ def parse(text: str, filename: str | None = None, *, inputs: InputReader | None 
         title = reader.read(text, filename, has_title=True, stack=stack)
         top, _ = _collect(reader.lines, 0, None, None)
         check_element_budget(top, max_elements)
-        circuit = Circuit(title)
-        circuit.notes.extend(reader.notes)  # the `* analyzer:` lines (data for the commands)
-        builder = _Builder(circuit)
-        builder.expand(_Ctx(top, "", {}, {}))
-        if builder.rshunt is not None:  # ngspice: a resistor from every node to ground
-            _add_rshunt(circuit, *builder.rshunt)
-        circuit.resolve_references()
+        statements = _Statements(top, title, tuple(reader.notes))
+        circuit = _build(statements, {})
+        if keep_statements or circuit.steps:
+            circuit.statements = statements
     finally:
         if paused:
             # Its objects are all young: left there, the collector would scan them at the
@@ -59,7 +61,7 @@ def parse(text: str, filename: str | None = None, *, inputs: InputReader | None 
 
 
 def parse_file(path: str | os.PathLike[str], *, inputs: InputReader | None = None,
-               max_elements: int = MAX_ELEMENTS) -> Circuit:
+               max_elements: int = MAX_ELEMENTS, keep_statements: bool = False) -> Circuit:
     """Read and parse a netlist file: UTF-8 (UTF-16/32 and binary files are refused
     naming what they are), a regular file of at most
     :data:`~analyzer.inputs.MAX_INPUT_BYTES`. ``inputs``: see :func:`parse`; the file
@@ -70,7 +72,49 @@ def parse_file(path: str | os.PathLike[str], *, inputs: InputReader | None = Non
         text = inputs.read(name, what="netlist", confine=False).text
     except InputError as exc:
         raise NetlistError(exc.message, exc.location) from None
-    return parse(text, filename=name, inputs=inputs, max_elements=max_elements)
+    return parse(text, filename=name, inputs=inputs, max_elements=max_elements,
+                 keep_statements=keep_statements)
+
+
+@dataclass(frozen=True)
+class _Statements:
+    """What the reader and the structure stage made of a deck: enough to flatten it again."""
+
+    top: object  # the top-level _Block
+    title: str
+    notes: tuple[str, ...]
+
+
+def _build(statements: _Statements, params: Mapping[str, float]) -> Circuit:
+    """Flatten the statements into a checked :class:`Circuit`; ``params`` (lower-case
+    names) are fixed at the top level: they win over the deck's ``.param`` of that name,
+    as an instance's ``p=v`` wins over a body's."""
+    circuit = Circuit(statements.title)
+    circuit.notes.extend(statements.notes)  # the `* analyzer:` lines (data for the commands)
+    builder = _Builder(circuit)
+    builder.expand(_Ctx(statements.top, "", {}, dict(params), fixed=frozenset(params)))
+    if builder.rshunt is not None:  # ngspice: a resistor from every node to ground
+        _add_rshunt(circuit, *builder.rshunt)
+    circuit.resolve_references()
+    return circuit
+
+
+def restamp(circuit: Circuit, params: Mapping[str, float]) -> Circuit:
+    """The circuit of the same deck with the top-level parameters ``params`` (name ->
+    value; names case-insensitive) set, as one run of ``.step`` sets them: the kept
+    statements are flattened again (every element value re-evaluated in the new
+    parameter environment; the files are not read or tokenized again). The result
+    has no ``statements``; ``circuit`` must have them (parsed with ``.step`` lines or
+    ``keep_statements=True``). An element value the new parameters make invalid raises
+    :class:`NetlistError` at its line, naming the parameters."""
+    if circuit.statements is None:
+        raise ValueError("circuit was parsed without keep_statements")
+    fixed = {k.lower(): float(v) for k, v in params.items()}
+    try:
+        return _build(circuit.statements, fixed)
+    except NetlistError as exc:
+        shown = " ".join(f"{k}={v:g}" for k, v in fixed.items())
+        raise NetlistError(f"{exc.message} (with {shown})", exc.location) from None
 
 
 def _add_rshunt(circuit: Circuit, value: float, loc) -> None:
