@@ -73,7 +73,10 @@ __all__ = ["MeasResult", "MeasureError", "MeasureReport", "evaluate_measurement"
 
 
 class MeasureError(AnalyzerError):
-    """A measurement that has no value on this sweep (out of the sweep, no crossing, ...)."""
+    """A measurement that has no value on this sweep (out of the sweep, no crossing, ...).
+    ``name``: the measurement's (set by :func:`run_measures`)."""
+
+    name: str | None = None
 
 
 @dataclass(frozen=True)
@@ -317,7 +320,7 @@ def _crossing_or_at(run: _Run, m: Measurement, cond: Crossing, what: str) -> flo
     assert val is not None
     x = _crossing(run.f, y, val, cond, start, stop)
     if x is None:
-        which = "a crossing" if cond.event is None else \
+        which = "crossing" if cond.event is None else \
             f"{cond.event.upper()}={cond.count if cond.count != 'last' else 'LAST'}"
         window = _describe_window(run, start, stop)
         raise MeasureError(f"{m.name}: {what} {cond.probe.text}={val:g}: no {which} in {window}",
@@ -450,6 +453,7 @@ def run_measures(measures: Sequence[Measurement], frequency_hz: np.ndarray, sour
         try:
             res = evaluate_measurement(m, run.f, source, _run=run)
         except MeasureError as exc:
+            exc.name = m.name
             failures.append((k, exc))
             continue
         done[k] = res

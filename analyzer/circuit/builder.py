@@ -48,6 +48,9 @@ class Circuit:
         self.steps: list = []
         #: the deck's ``.meas`` / ``.measure`` lines, ``(Location, text)``, in order
         self.measures: list = []
+        #: the top-level parameters (lower-case name -> value) the deck's ``.param`` lines
+        #: set (with a run's stepped values), for ``.meas`` expressions
+        self.params: dict[str, float] = {}
         #: the parsed statements, kept when the deck may be re-expanded with other
         #: parameter values (:func:`~analyzer.circuit.netlist.restamp`); None otherwise
         self.statements = None

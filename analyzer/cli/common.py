@@ -111,10 +111,18 @@ class CommandIO:
         """The text of the model file at ``path``, as :meth:`model` read it."""
         return self._texts[path]
 
-    def commit(self, main=None, plot=None, files=None) -> None:
+    def commit(self, main=None, plot=None, files=None, report=None) -> None:
         """Write every output at once: ``main`` (``-o`` or stdout), ``plot`` (bytes, text,
         chunks, or a callable rendering them) and ``files`` (name -> content, into the
-        ``-o`` folder); nothing if any fails."""
+        ``-o`` folder); nothing if any fails. ``report``: text for stdout beside an ``-o``
+        file (e.g. ``.meas`` results); when ``main`` is stdout, it goes to stderr after
+        the outputs are written."""
+        on_stderr = None
+        if report:
+            if self.main is not None and getattr(self.args, "output", None):
+                self.outputs.file("-", option="stdout").set(report)
+            else:
+                on_stderr = report
         if self.main is not None:
             self.main.set(main if main is not None else b"")
         if self.plot is not None:
@@ -122,6 +130,8 @@ class CommandIO:
         for name, content in (files or {}).items():
             self.folder.add(name, content)
         self.outputs.commit()
+        if on_stderr is not None:
+            sys.stderr.write(on_stderr)
 
 
 def load_circuit(io: CommandIO, path: str):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from ..errors import AnalyzerError, Location
+from . import sweep_measures
 from .common import CliError, CommandIO, check_output_suffix, load_solvable
 
 
@@ -158,28 +159,38 @@ def cmd_sweep(args) -> None:
     check_output_suffix(args.plot, (".png",), "--plot")
     io = CommandIO(args, [args.netlist])
     circuit, form = load_solvable(io, args.netlist, keep_statements=bool(args.step),
-                                  uses=frozenset({"step"}))
+                                  uses=frozenset({"step", "meas"}))
     runs = command_line_steps(args, circuit)
     freqs = frequency_axis(args, circuit)
     probes = probes_of(args, circuit)
-    results = []  # (params, columns) per run
+    measures = sweep_measures.measurements_of(circuit, args.netlist)
+    needed = probes + [p for m in measures for p in sweep_measures.probes_of_measurement(m)]
+    results = []  # (params, columns, measurement report or None) per run
     for params in runs:
         c, f = (restamp(circuit, params), None) if params else (circuit, form)
         if params:
+            if c.ac != circuit.ac:
+                raise CliError(f".ac depends on the stepped parameters ({step_label(params)}): "
+                               "one frequency axis is swept for every run", circuit.ac.location)
             f = solvable_form(c)
-        results.append((params, probe_columns(probes, signals(c, freqs, probes, f), args.degrees)))
+        source = signals(c, freqs, needed, f)
+        report = (sweep_measures.evaluate(measures, freqs, source, c.params, args.degrees)
+                  if measures else None)
+        results.append((params, probe_columns(probes, source, args.degrees), report))
 
     stepped = bool(runs[0])
     if args.output and args.output.lower().endswith(".json"):
-        docs = [{"frequency_hz": freqs.tolist(), **json_fields(cols)} for _, cols in results]
-        if stepped:
-            text = json.dumps({"steps": [{"params": p, **d} for (p, _), d in zip(results, docs)]}) + "\n"
-        else:
-            text = json.dumps(docs[0]) + "\n"
+        docs = []
+        for params, cols, report in results:
+            doc = {"frequency_hz": freqs.tolist(), **json_fields(cols)}
+            if report is not None:
+                doc["measurements"] = sweep_measures.json_field(report, measures)
+            docs.append({"params": params, **doc} if stepped else doc)
+        text = json.dumps({"steps": docs} if stepped else docs[0]) + "\n"
     else:
         names = list(runs[0])
         blocks = []
-        for params, cols in results:
+        for params, cols, _ in results:
             probe_names, data = csv_columns(cols)
             table = np.empty((freqs.size, len(names) + 1 + len(data)))
             table[:, :len(names)] = [params[n] for n in names] if names else 0.0
@@ -188,20 +199,25 @@ def cmd_sweep(args) -> None:
                 table[:, k] = col
             blocks.append(table)
         text = csv_text(names + ["frequency_hz"] + probe_names, np.vstack(blocks))
+    measured = ""
+    for params, _, report in results:
+        if report is not None:
+            sweep_measures.warn_failures(report, args.netlist, step_label(params))
+            measured += sweep_measures.text_block(report, step_label(params))
     fig = None
     if args.plot:
         from ..output import plots
 
         spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
         series = []
-        for params, cols in results:
+        for params, cols, _ in results:
             tag = f" {step_label(params)}" if params else ""
             series += [((f"v({p.nodes[0]})" if p.bare and tag else p.nodes[0] if p.bare else p.text) + tag,
                         p.quantity, v) for p, v in cols]
         fig = plots.png_bytes(plots.probe_figure(
             freqs, series, title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
             resonances=None if stepped else _resonance_marks(circuit, freqs, form)))
-    io.commit(text, fig)
+    io.commit(text, fig, report=measured)
 
 
 def add_parser(sub) -> None:

@@ -92,7 +92,9 @@ def _build(statements: _Statements, params: Mapping[str, float]) -> Circuit:
     circuit = Circuit(statements.title)
     circuit.notes.extend(statements.notes)  # the `* analyzer:` lines (data for the commands)
     builder = _Builder(circuit)
-    builder.expand(_Ctx(statements.top, "", {}, dict(params), fixed=frozenset(params)))
+    top = _Ctx(statements.top, "", {}, dict(params), fixed=frozenset(params))
+    builder.expand(top)
+    circuit.params = dict(top.env)
     if builder.rshunt is not None:  # ngspice: a resistor from every node to ground
         _add_rshunt(circuit, *builder.rshunt)
     circuit.resolve_references()
