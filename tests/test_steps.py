@@ -20,10 +20,10 @@ def test_dec_matches_ltspice_log():
     s = parse_step(".step dec param freq 10k 1Meg 10")
     assert (s.name, s.spacing) == ("freq", "dec")
     assert len(s.values) == 21
-    # printed to 15 digits, ours read as LTspice's but for 4 points of the last decade,
+    # printed to 15 digits, ours read as LTspice's but for a few points of the last decade,
     # where LTspice's last digit is one higher (its values there are a few ulps above
     # the exact powers, as from multiplying step by step); ours are the powers
-    assert sum(f"{v:.15g}" != f"{w:.15g}" for v, w in zip(s.values, LTSPICE_DEC)) == 4
+    assert sum(f"{v:.15g}" != f"{w:.15g}" for v, w in zip(s.values, LTSPICE_DEC)) <= 4
     assert s.values == pytest.approx(LTSPICE_DEC, rel=3e-15)
     assert s.values == pytest.approx([1e4 * 10 ** (k / 10) for k in range(21)], rel=1e-15)
     assert s.values[0] == 1e4 and s.values[-1] == 1e6
@@ -55,6 +55,12 @@ def test_oct_and_list():
     assert parse_step(".STEP PARAM RLOAD LIST 5 10 15").values == (5.0, 10.0, 15.0)
     assert parse_step(".step param r list 1k, 2.2k,4.7k").values == (1000.0, 2200.0, 4700.0)
     assert parse_step(".step lin param r 1 3 1").values == (1.0, 2.0, 3.0)
+
+
+def test_whole_decades_are_the_decimal_values():
+    assert parse_step(".step dec param c 1u 100u 1").values == (1e-6, 1e-5, 1e-4)
+    assert parse_step(".step dec param c 3.3n 330n 2").values[::2] == (3.3e-9, 3.3e-8, 3.3e-7)
+    assert parse_step(".step oct param c 0.1 0.8 1").values == (0.1, 0.2, 0.4, 0.8)
 
 
 def test_dec_off_grid_end_and_tiny_ranges():

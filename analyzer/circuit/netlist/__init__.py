@@ -61,8 +61,12 @@ Dialect (standard SPICE unless marked *ours*):
 * ``.options`` / ``.option`` / ``.opt``: ``rshunt=R`` adds R from every node to ground
   (``Rshunt_<node>``), as ngspice; the other options are accepted and ignored.
 * Accepted and ignored, each kind named once in ``Circuit.parse_notes`` (the CLI prints
-  them on stderr): ``.op .tran .dc .print .plot .probe .save .temp .meas .measure .model
+  them on stderr): ``.op .tran .dc .print .plot .probe .save .temp .model
   .ic .nodeset .width .four`` and the ``.options`` other than ``rshunt``.
+* ``.step`` lines are parsed (:mod:`.steps`) into ``Circuit.steps``, and ``.meas`` /
+  ``.measure`` lines kept as text in ``Circuit.measures`` (``(Location, text)``; parsed and
+  evaluated by :mod:`analyzer.analysis.measure`), top level only. A deck with ``.step``
+  keeps its statements (``Circuit.statements``) for :func:`restamp`.
 * ``.control ... .endc``: output and housekeeping commands (``run print plot wrdata
   write echo set let meas quit`` ...) are accepted silently; any other (``alter``,
   ``reset``, loops, analyses, ``source`` ...) changes what ngspice computes and is an
@@ -70,7 +74,7 @@ Dialect (standard SPICE unless marked *ours*):
 
 Modules, one stage each: :mod:`.lexer` (numbers, tokens), :mod:`.reader` (files, includes,
 continuations), :mod:`.subckt` (structure), :mod:`.scope` and :mod:`.flatten` (flattening,
-element lines), :mod:`.fastpath` (plain lines), :mod:`.parser` (entry points),
+element lines), :mod:`.fastpath` (plain lines), :mod:`.steps` (``.step``), :mod:`.parser` (entry points),
 :mod:`.writer`.
 """
 from .lexer import parse_value

@@ -22,7 +22,9 @@ Rules (LTspice's help, ".STEP -- Parameter Sweeps", and its logs):
   -0.3999999999999999 and 2.2e-16). A negative ``incr`` steps down from a larger
   ``start``.
 * dec/oct: ``start·10^(k/n)`` (``2^(k/n)``), k = 0, 1, …, up to ``stop`` inclusive
-  (same tolerance); positive start ≤ stop, n a positive integer.
+  (same tolerance); positive start ≤ stop, n a positive integer. Whole decades
+  (octaves) are multiplied in decimal on ``start`` as written (``1u 100u``: 1e-05, not
+  9.999999999999999e-06).
 * Several ``.step`` lines nest (at most three, LTspice's limit) as a Cartesian
   product; the *first* ``.step`` varies fastest (LTspice's log: ``.step vin=1
   r1=1000``, ``.step vin=10 r1=1000``, ``.step vin=1 r1=10000`` …), and its values are
@@ -112,7 +114,10 @@ def step_values(spacing: str, start: float, stop: float, incr: float,
         n = _count(q)
         if n + 1 > max_values:
             raise NetlistError(f".step {spacing}: {n + 1} values, more than {max_values}", location)
-        values = [start * base ** (k / incr) for k in range(n + 1)]
+        # whole decades (octaves) in decimal, so that 1u 100u lands on 1e-05, not 9.999999999999999e-06
+        per, d0 = int(incr), Decimal(repr(start))
+        values = [float(d0 * Decimal(int(base)) ** (k // per)) * (base ** ((k % per) / per) if k % per else 1.0)
+                  for k in range(n + 1)]
         if n > 0 and abs(q - n) <= _TOL * max(1.0, q):
             values[-1] = stop
         return tuple(float(v) for v in values)
