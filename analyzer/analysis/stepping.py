@@ -10,7 +10,7 @@ dimension after the deck's (the first ``.step`` varies fastest, see
 """
 from __future__ import annotations
 
-from typing import Iterator, Sequence
+from typing import Collection, Iterator, Sequence
 
 from ..circuit.builder import Circuit
 from ..circuit.netlist import restamp
@@ -33,15 +33,17 @@ def merge_steps(deck: Sequence[Step], extra: Sequence[Step]) -> list[Step]:
     return out
 
 
-def step_runs_checked(circuit: Circuit, steps: Sequence[Step],
-                      max_runs: int = MAX_RUNS) -> list[dict[str, float]]:
+def step_runs_checked(circuit: Circuit, steps: Sequence[Step], max_runs: int = MAX_RUNS,
+                      used_elsewhere: Collection[str] = ()) -> list[dict[str, float]]:
     """The runs of ``steps`` (:func:`step_runs`), after checking that each stepped
     parameter changes the circuit (a parameter no element uses, or that the deck does
-    not define with ``.param``, would give identical runs under different labels)."""
+    not define with ``.param``, would give identical runs under different labels).
+    ``used_elsewhere``: parameter names that something else of the run reads (a
+    ``.meas`` line), exempt from the check."""
     runs = step_runs(steps, max_runs)
     for s in steps:
         values = sorted(set(s.values))
-        if len(values) < 2:
+        if len(values) < 2 or s.name in used_elsewhere:
             continue
         a, b = (restamp(circuit, {s.name: v}) for v in values[:2])
         if a == b:

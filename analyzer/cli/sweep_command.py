@@ -121,8 +121,9 @@ def _resonance_marks(circuit, freqs, form):
     return None
 
 
-def command_line_steps(args, circuit) -> list:
-    """The runs of the deck's ``.step`` lines merged with ``--step`` (``[{}]``: no step)."""
+def command_line_steps(args, circuit, used_elsewhere=()) -> list:
+    """The runs of the deck's ``.step`` lines merged with ``--step`` (``[{}]``: no step);
+    ``used_elsewhere``: see :func:`~analyzer.analysis.stepping.step_runs_checked`."""
     from ..analysis.stepping import merge_steps, step_runs_checked
     from ..circuit.netlist.steps import parse_step
 
@@ -136,7 +137,7 @@ def command_line_steps(args, circuit) -> list:
     if not steps:
         return [{}]
     try:
-        return step_runs_checked(circuit, steps)
+        return step_runs_checked(circuit, steps, used_elsewhere=used_elsewhere)
     except AnalyzerError as exc:
         if exc.location is None:
             raise CliError(exc.message) from None
@@ -160,10 +161,10 @@ def cmd_sweep(args) -> None:
     io = CommandIO(args, [args.netlist])
     circuit, form = load_solvable(io, args.netlist, keep_statements=bool(args.step),
                                   uses=frozenset({"step", "meas"}))
-    runs = command_line_steps(args, circuit)
+    measures = sweep_measures.measurements_of(circuit, args.netlist)
+    runs = command_line_steps(args, circuit, sweep_measures.parameter_names(measures))
     freqs = frequency_axis(args, circuit)
     probes = probes_of(args, circuit)
-    measures = sweep_measures.measurements_of(circuit, args.netlist)
     needed = probes + [p for m in measures for p in sweep_measures.probes_of_measurement(m)]
     results = []  # (params, columns, measurement report or None) per run
     for params in runs:

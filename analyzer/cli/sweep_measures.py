@@ -55,6 +55,21 @@ def probes_of_measurement(m) -> list:
     return [p for p in [m.probe, *(c.probe for c in conds)] if p is not None]
 
 
+def parameter_names(measures) -> set[str]:
+    """Every name a measurement's values or PARAM expression may read (lower-case words
+    of its expressions; a superset of the parameters it uses)."""
+    import re
+
+    from ..analysis.measure_syntax import Expr
+
+    texts = [m.expr for m in measures if m.expr]
+    for m in measures:
+        conds = [c for c in (m.when, m.trig, m.targ) if c is not None]
+        values = [m.at, m.start, m.stop] + [v for c in conds for v in (c.value, c.start, c.stop, c.at)]
+        texts += [v.text for v in values if isinstance(v, Expr)]
+    return {w.lower() for t in texts for w in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", t)}
+
+
 def evaluate(measures, freqs, source, params, degrees: bool):
     """The :class:`MeasureReport` of one run (``params``: the deck's top-level
     parameters with the run's stepped values)."""
