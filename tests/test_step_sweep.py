@@ -141,6 +141,7 @@ def test_command_line_step_on_a_deck_without_step(tmp_path, capsys):
     (["--step", "q list 1 2"], "no element value depends on 'q'"),
     (["--step", "r list 1 2", "--step", "r list 3"], "stepped twice"),
     (["--step", "temp 1 2 1"], "temperature"),
+    (["--step", "r 1 2001 1", "--points", "1000"], "2,001 runs x 1,000 frequency points are 2,001,000 rows"),
 ])
 def test_command_line_step_errors(tmp_path, capsys, argv_tail, message):
     deck = tmp_path / "rc.cir"

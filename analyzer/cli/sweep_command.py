@@ -149,6 +149,16 @@ def step_label(params: dict) -> str:
     return " ".join(f"{k}={v!r}" for k, v in params.items())
 
 
+def _check_rows(runs: int, points: int) -> None:
+    """Every run's sweep is kept until the output is written: at most MAX_POINTS rows in
+    all, the bound of one sweep."""
+    from ..circuit.frequencies import MAX_POINTS
+
+    if runs > 1 and runs * points > MAX_POINTS:
+        raise CliError(f".step: {runs:,} runs x {points:,} frequency points are {runs * points:,} rows; "
+                       f"at most {MAX_POINTS:,} are written (fewer steps or points)")
+
+
 def cmd_sweep(args) -> None:
     import numpy as np
 
@@ -164,6 +174,7 @@ def cmd_sweep(args) -> None:
     measures = sweep_measures.measurements_of(circuit, args.netlist)
     runs = command_line_steps(args, circuit, sweep_measures.parameter_names(measures))
     freqs = frequency_axis(args, circuit)
+    _check_rows(len(runs), freqs.size)
     probes = probes_of(args, circuit)
     needed = probes + [p for m in measures for p in sweep_measures.probes_of_measurement(m)]
     results = []  # (params, columns, measurement report or None) per run
