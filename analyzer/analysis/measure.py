@@ -352,9 +352,9 @@ def evaluate_measurement(m: Measurement, frequency_hz: np.ndarray, source: Sourc
 
     ``frequency_hz``: ``(F,)`` Hz, strictly increasing. ``source``: the sweep's
     phasors (``voltage(node)``, ``current(element)``, e.g. the sweep result or
-    :class:`newmods.probes.Signals`). ``degrees``: ``vp`` in degrees. ``evaluate``:
+    :class:`analyzer.analysis.probes.Signals`). ``degrees``: ``vp`` in degrees. ``evaluate``:
     ``(expression, params) -> float`` for values written as expressions and for
-    PARAM= (e.g. :func:`analyzer.expr.evaluate`); ``params``: the parameters (and,
+    PARAM= (e.g. :func:`analyzer.circuit.expr.evaluate`); ``params``: the parameters (and,
     for PARAM=, the earlier results), lower-case names. Raises
     :class:`MeasureError` when the measurement has no value on this sweep.
     """
