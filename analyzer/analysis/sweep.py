@@ -44,13 +44,15 @@ class SweepResult:
         return {n: self.voltage(n) for n in (nodes if nodes is not None else self.system.nodes)}
 
 
-def sweep(circuit: Circuit | MnaSystem, frequency_hz: np.ndarray) -> SweepResult:
+def sweep(circuit: Circuit | MnaSystem, frequency_hz: np.ndarray, *,
+          stats: SweepStats | None = None) -> SweepResult:
     """Solve ``circuit`` at every frequency of ``frequency_hz`` (Hz), driven by its own sources.
 
     Parameters
     ----------
     circuit : a :class:`~analyzer.circuit.Circuit`, or its assembled :class:`MnaSystem`.
     frequency_hz : ``(F,)`` frequencies, Hz (a scalar is one point).
+    stats : a :class:`SweepStats` to fill in (method, backward error per point), or None.
 
     Returns
     -------
@@ -73,7 +75,7 @@ def sweep(circuit: Circuit | MnaSystem, frequency_hz: np.ndarray) -> SweepResult
     """
     system = circuit if isinstance(circuit, MnaSystem) else MnaSystem.assemble(circuit)
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    return SweepResult(system, f, system.solve(2 * np.pi * f))
+    return SweepResult(system, f, system.solve(2 * np.pi * f, stats=stats))
 
 
 #: a lossless network whose first-order form H(ω) has a half-bandwidth above this (a

@@ -41,6 +41,19 @@ class Circuit:
         self.ac = ac
         #: free-text lines the writer emits as ``*`` comments (not part of equality)
         self.notes: list[str] = []
+        #: what the parser accepted and ignored, ``(Location, text)``, for the CLI to say on
+        #: stderr (not written back: :attr:`notes` are)
+        self.parse_notes: list = []
+        #: the deck's ``.step`` lines (:class:`~analyzer.circuit.netlist.steps.Step`), in order
+        self.steps: list = []
+        #: the deck's ``.meas`` / ``.measure`` lines, ``(Location, text)``, in order
+        self.measures: list = []
+        #: the top-level parameters (lower-case name -> value) the deck's ``.param`` lines
+        #: set (with a run's stepped values), for ``.meas`` expressions
+        self.params: dict[str, float] = {}
+        #: the parsed statements, kept when the deck may be re-expanded with other
+        #: parameter values (:func:`~analyzer.circuit.netlist.restamp`); None otherwise
+        self.statements = None
         self._elements: dict[str, Element] = {}
 
     # ---- container -------------------------------------------------------

@@ -7,6 +7,7 @@ import argparse
 import math
 import os
 import re
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -65,8 +66,10 @@ class CommandIO:
         for f in reader.files:
             self.outputs.protect(f.path)
 
-    def netlist(self, path: str):
-        """The netlist at ``path``, parsed (not empty), its files protected."""
+    def netlist(self, path: str, *, keep_statements: bool = False, uses: frozenset[str] = frozenset()):
+        """The netlist at ``path``, parsed (not empty), its files protected.
+        ``keep_statements``: see :func:`~analyzer.circuit.netlist.parse`. ``uses``: which
+        of ``"step"``, ``"meas"`` the command runs; the deck's other ones get a note."""
         from ..circuit.netlist import parse_file
 
         if Path(path).suffix.lower() == ".toml":  # read as a netlist it gives nonsense errors
@@ -76,11 +79,20 @@ class CommandIO:
                            "analog netlist", Location(path))
         reader = self.reader(path)
         try:
-            circuit = parse_file(path, inputs=reader)
+            circuit = parse_file(path, inputs=reader, keep_statements=keep_statements)
         finally:
             self.protect(reader)  # (an output is refused even when the parse fails)
         if len(circuit) == 0:  # an empty file, a title only, or everything commented out
             raise CliError("the netlist has no elements", Location(path))
+        notes = list(circuit.parse_notes)
+        command = getattr(self.args, "command", None) or "this command"
+        for kind, lines in (("step", circuit.steps), ("meas", circuit.measures)):
+            if lines and kind not in uses:
+                loc = lines[0].location if kind == "step" else lines[0][0]
+                notes.append((loc, f".{kind}: accepted and ignored by {command} "
+                                   "(sweep runs .step and .meas, resonances .step)"))
+        for loc, text in notes:  # what was accepted and ignored: never silently
+            print(one_line(f"{loc or path}: note: {text}", [path]), file=sys.stderr)
         return circuit
 
     def model(self, path: str):
@@ -99,10 +111,18 @@ class CommandIO:
         """The text of the model file at ``path``, as :meth:`model` read it."""
         return self._texts[path]
 
-    def commit(self, main=None, plot=None, files=None) -> None:
+    def commit(self, main=None, plot=None, files=None, report=None) -> None:
         """Write every output at once: ``main`` (``-o`` or stdout), ``plot`` (bytes, text,
         chunks, or a callable rendering them) and ``files`` (name -> content, into the
-        ``-o`` folder); nothing if any fails."""
+        ``-o`` folder); nothing if any fails. ``report``: text for stdout beside an ``-o``
+        file (e.g. ``.meas`` results); when ``main`` is stdout, it goes to stderr after
+        the outputs are written."""
+        on_stderr = None
+        if report:
+            if self.main is not None and getattr(self.args, "output", None):
+                self.outputs.file("-", option="stdout").set(report)
+            else:
+                on_stderr = report
         if self.main is not None:
             self.main.set(main if main is not None else b"")
         if self.plot is not None:
@@ -110,6 +130,8 @@ class CommandIO:
         for name, content in (files or {}).items():
             self.folder.add(name, content)
         self.outputs.commit()
+        if on_stderr is not None:
+            sys.stderr.write(on_stderr)
 
 
 def load_circuit(io: CommandIO, path: str):
@@ -120,7 +142,7 @@ def load_circuit(io: CommandIO, path: str):
     return circuit
 
 
-def load_solvable(io: CommandIO, path: str):
+def load_solvable(io: CommandIO, path: str, **netlist_options):
     """Parse and check a netlist; returns ``(circuit, reciprocal form or None)``.
 
     A lossless reciprocal circuit whose real symmetric form builds with triangular
@@ -129,9 +151,14 @@ def load_solvable(io: CommandIO, path: str):
     parts, current-source cut-sets, with their messages); every other circuit gets the
     full topology check, matrix rank included.
     """
+    circuit = io.netlist(path, **netlist_options)
+    return circuit, solvable_form(circuit)
+
+
+def solvable_form(circuit):
+    """Check a circuit (as :func:`load_solvable` does); its reciprocal form or None."""
     from ..analysis.topology import check
 
-    circuit = io.netlist(path)
     check(circuit, matrix=False)
     form = None
     if circuit.is_lossless():
@@ -140,7 +167,7 @@ def load_solvable(io: CommandIO, path: str):
         form = reciprocal_form(circuit)
     if form is None or not form.certifies_regular:
         check(circuit)
-    return circuit, form
+    return form
 
 
 def int_at_least(text: str, minimum: int) -> int:

@@ -1,100 +1,15 @@
-"""The netlist commands: ``sweep``, ``resonances`` and ``export-spice``."""
+"""The netlist commands: ``sweep`` (in :mod:`.sweep_command`), ``resonances`` and ``export-spice``."""
 from __future__ import annotations
 
 import json
 import math
 import sys
 
-from ..errors import AnalyzerError, Location
-from ..output.formats import csv_text, resonances_json
+from ..errors import Location
+from ..output.formats import resonances_json
 from .common import (
-    CliError, CommandIO, add_restrict_includes, check_output_suffix, frequency, load_circuit,
-    load_solvable, one_line, positive_int,
+    CliError, CommandIO, add_restrict_includes, frequency, load_circuit, load_solvable, one_line,
 )
-
-
-def _frequency_axis(args, circuit):
-    """Frequencies (Hz) from the command line, defaulting piecewise to ``.ac``."""
-    from ..circuit.frequencies import frequency_points
-
-    ac = circuit.ac
-    spacing = args.spacing or (ac.spacing if ac else "lin")
-    points = args.points if args.points is not None else (ac.points if ac else 101)
-    start = args.start if args.start is not None else (ac.fstart if ac else None)
-    stop = args.stop if args.stop is not None else (ac.fstop if ac else None)
-    if start is None or stop is None:
-        raise CliError(f"{args.netlist}: no .ac line; give --start and --stop")
-    try:
-        return frequency_points(spacing, points, start, stop)
-    except AnalyzerError as exc:
-        if exc.location is not None:
-            raise
-        raise CliError(f"sweep {spacing} {points} {start:g} .. {stop:g} Hz: {exc.message}",
-                       Location(args.netlist)) from None
-
-
-def _probes(args, circuit) -> list[str]:
-    from ..circuit.elements import canonical_node
-
-    nodes = circuit.nodes
-    if not args.probe:
-        return nodes
-    known = set(nodes)
-    probes = []
-    for p in args.probe:
-        name = canonical_node(p)
-        if name != "0" and name not in known:
-            raise CliError(f"--probe {p}: no node named {p!r} in {args.netlist}")
-        probes.append(name)
-    return probes
-
-
-def cmd_sweep(args) -> None:
-    import numpy as np
-
-    from ..analysis.sparse_sweep import SweepStats
-    from ..analysis.sweep import sweep_voltages
-
-    check_output_suffix(args.output, (".csv", ".json"), "-o")
-    check_output_suffix(args.plot, (".png",), "--plot")
-    io = CommandIO(args, [args.netlist])
-    circuit, form = load_solvable(io, args.netlist)
-    freqs = _frequency_axis(args, circuit)
-    probes = _probes(args, circuit)
-    stats = SweepStats()
-    volts = sweep_voltages(circuit, freqs, probes, form=form, stats=stats)  # (F, P)
-
-    if args.output and args.output.lower().endswith(".json"):
-        doc = {
-            "frequency_hz": freqs.tolist(),
-            "voltages": {p: {"re": volts[:, k].real.tolist(), "im": volts[:, k].imag.tolist()}
-                         for k, p in enumerate(probes)},
-            "solver": stats.as_dict(),
-        }
-        text = json.dumps(doc) + "\n"
-    else:
-        cols = ["frequency_hz"] + [f"{p}_{part}" for p in probes for part in ("re", "im")]
-        table = np.empty((freqs.size, 1 + 2 * len(probes)))
-        table[:, 0] = freqs
-        table[:, 1::2] = volts.real
-        table[:, 2::2] = volts.imag
-        text = csv_text(cols, table)
-    fig = None
-    if args.plot:
-        from ..output import plots
-        from ..analysis.resonance import find_resonances
-        from ..analysis.resonance.find import MAX_BAND_RATIO, MIN_BAND_HZ
-
-        marks = None
-        if freqs.size > 1 and freqs[-1] > freqs[0] and freqs[-1] > MIN_BAND_HZ * MAX_BAND_RATIO:
-            lo = max(freqs[0], freqs[-1] / MAX_BAND_RATIO)  # the part of the axis one search resolves
-            marks = [r.frequency_hz for r in
-                     find_resonances(circuit, lo, freqs[-1], form=form, check_topology=False).resonances]
-        spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
-        fig = plots.png_bytes(plots.sweep_figure(freqs, {p: volts[:, k] for k, p in enumerate(probes)},
-                                                  title=circuit.title, log_x=spacing != "lin",
-                                                  resonances=marks))
-    io.commit(text, fig)
 
 
 def _band(args, circuit) -> tuple[float, float]:
@@ -155,18 +70,46 @@ def _resonance_record(r, nu: float | None) -> dict:
 
 
 def cmd_resonances(args) -> None:
-    from ..analysis.resonance import find_resonances
+    from ..circuit.netlist import restamp
+    from .common import solvable_form
+    from .sweep_command import command_line_steps, step_label
 
     io = CommandIO(args, [args.netlist])
-    circuit, form = load_solvable(io, args.netlist)
+    circuit, form = load_solvable(io, args.netlist, keep_statements=bool(args.step),
+                                  uses=frozenset({"step"}))
+    runs = command_line_steps(args, circuit)
+    if not runs[0]:
+        io.commit(_resonance_output(args, circuit, form))
+        return
+    # one block per run: circuits built one at a time
+    if args.json:
+        docs = []
+        for params in runs:
+            c = restamp(circuit, params)
+            doc = json.loads("".join(_resonance_output(args, c, solvable_form(c))))
+            docs.append({"params": params, **doc})
+        io.commit(json.dumps({"steps": docs}, indent=1) + "\n")
+        return
+
+    def blocks():
+        for k, params in enumerate(runs):
+            c = restamp(circuit, params)
+            yield ("\n" if k else "") + f"step {step_label(params)}\n"
+            yield from _resonance_output(args, c, solvable_form(c))
+
+    io.commit(blocks())
+
+
+def _resonance_output(args, circuit, form):
+    """The pieces of the ``resonances`` output (text, or JSON with ``--json``) of one circuit."""
+    from ..analysis.resonance import find_resonances
+
     if not _reactive(circuit):  # whatever the band: say so rather than ask for one
         print(f"{args.netlist}: note: no capacitor or inductor: the circuit stores no energy and has "
               "no natural frequencies at any frequency", file=sys.stderr)
         if args.json:
-            io.commit(json.dumps({"resonances": []}, indent=1) + "\n")
-        else:
-            io.commit(f"{circuit.title or args.netlist}: 0 resonances (no capacitor or inductor)\n")
-        return
+            return [json.dumps({"resonances": []}, indent=1) + "\n"]
+        return [f"{circuit.title or args.netlist}: 0 resonances (no capacitor or inductor)\n"]
     start, stop = _band(args, circuit)
     result = find_resonances(circuit, start, stop, form=form, check_topology=False)
     if result.fmin_hz > start:  # fmin = 0: the library starts the band at 1e-6 × fmax
@@ -179,8 +122,7 @@ def cmd_resonances(args) -> None:
     if args.json:
         extra = ({"mechanical": {"nu": nu, "note": "from the deck's '* analyzer:' line: cpm = 60 Hz / nu"}}
                  if nu is not None else None)
-        io.commit(resonances_json(result.resonances, record=lambda r: _resonance_record(r, nu), extra=extra))
-        return
+        return resonances_json(result.resonances, record=lambda r: _resonance_record(r, nu), extra=extra)
     lossy = any(r.q is not None and r.q != float("inf") for r in result.resonances)
     title = (f"{circuit.title or args.netlist}: {_plural(len(result.resonances), 'resonance')} "
              f"in {start:g} .. {stop:g} Hz")
@@ -216,8 +158,7 @@ def cmd_resonances(args) -> None:
         lines.append(f"{row}  {excited}")
     head_text = "\n".join(lines) + "\n"
     if not args.voltages:
-        io.commit(head_text)
-        return
+        return [head_text]
 
     def chunks():  # one mode at a time: 500,000 nodes × 20 modes are 10 million lines
         yield head_text
@@ -231,7 +172,7 @@ def cmd_resonances(args) -> None:
                 body = "".join(f"  {n:>12}  {x:+.6f}\n" for n, x in zip(names, v.tolist()))
             yield f"\nmode {i} at {r.frequency_hz:.10g} Hz: node voltages\n" + body
 
-    io.commit(chunks())
+    return chunks()
 
 
 def _driven(circuit) -> bool:
@@ -267,17 +208,9 @@ def cmd_export_spice(args) -> None:
 
 def add_parsers(sub) -> None:
     """Register the netlist commands on ``sub`` (an argparse subparsers action)."""
-    s = sub.add_parser("sweep", help="AC sweep of a netlist: complex node voltages against frequency")
-    s.add_argument("netlist")
-    s.add_argument("--start", type=frequency, help="start frequency, Hz (default: the .ac line)")
-    s.add_argument("--stop", type=frequency, help="stop frequency, Hz")
-    s.add_argument("--points", type=positive_int, help="points (per decade/octave for dec/oct)")
-    s.add_argument("--spacing", choices=("lin", "dec", "oct"))
-    s.add_argument("--probe", action="append", metavar="NODE", help="node to report (repeatable; default all)")
-    s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.json (default: CSV on stdout)")
-    s.add_argument("--plot", metavar="FILE.png", help="magnitude/phase plot")
-    add_restrict_includes(s, ".include files")
-    s.set_defaults(func=cmd_sweep)
+    from .sweep_command import add_parser
+
+    add_parser(sub)
 
     r = sub.add_parser("resonances", help="every resonance of a netlist in a band, with its mode voltages")
     r.add_argument("netlist")
@@ -285,6 +218,8 @@ def add_parsers(sub) -> None:
     r.add_argument("--stop", type=frequency, help="band stop, Hz")
     r.add_argument("--json", action="store_true", help="JSON output")
     r.add_argument("--voltages", action="store_true", help="also print each mode's node voltages")
+    r.add_argument("--step", action="append", metavar="SPEC",
+                   help="step a .param, as in sweep: one block of resonances per run")
     r.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
     add_restrict_includes(r, ".include files")
     r.set_defaults(func=cmd_resonances)
