@@ -120,17 +120,76 @@ def _resonance_marks(circuit, freqs, form):
     return None
 
 
+#: element letters whose branch current ngspice writes to its raw file (our N has none in ngspice)
+_RAW_BRANCH_LETTERS = ("V", "L", "E", "H")
+
+
+def raw_vectors(args, circuit, probes) -> tuple[list[str], list[str]]:
+    """``(nodes, elements)`` written to a raw file: what ngspice writes for ``.ac`` (every
+    node voltage, every V / L / E / H branch current) without ``--probe``; with it, the
+    node voltages and branch currents the probes read, in the order named (a reader
+    forms ``vdb()``, ``v(a,b)`` ... from them, as from ngspice's raw files)."""
+    if not args.probe:
+        return ([n for n in circuit.nodes if n != "0"],
+                [e.name for e in circuit if e.has_branch and e.letter in _RAW_BRANCH_LETTERS])
+    nodes = [n for p in probes if p.kind == "voltage" for n in p.nodes if n != "0"]
+    elements = [p.element for p in probes if p.kind == "current"]
+    return list(dict.fromkeys(nodes)), list(dict.fromkeys(elements))
+
+
+def _commit_raw(io, args, circuit, freqs, probes) -> None:
+    """``-o FILE.raw``: one AC plot (binary, ``--ascii`` text) and the ``--plot``."""
+    import sys
+
+    from ..analysis.sweep import sweep
+    from ..output.rawfile import RawFileError, RawPlot, RawVector, raw_bytes
+
+    nodes, elements = raw_vectors(args, circuit, probes)
+    derived = [p.text for p in probes if p.quantity != "complex" or len(p.nodes) == 2]
+    if derived:
+        print(f"{args.netlist}: note: the raw file holds the vectors {', '.join(derived)} are "
+              "formed from (as ngspice's raw files do)", file=sys.stderr)
+    result = sweep(circuit, freqs)
+    vectors = ([RawVector(n, "voltage", result.voltage(n)) for n in nodes]
+               + [RawVector(e, "current", result.current(e)) for e in elements])
+    spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
+    plot = RawPlot(circuit.title, freqs, vectors, log_scale=spacing != "lin")
+    try:
+        data = raw_bytes([plot], binary=not args.ascii)
+    except RawFileError as exc:
+        raise CliError(exc.message, Location(args.netlist)) from None
+    fig = None
+    if args.plot:
+        fig = _figure(args, circuit, freqs, probe_columns(probes, result, args.degrees), None)
+    io.commit(data, fig)
+
+
+def _figure(args, circuit, freqs, columns, form) -> bytes:
+    from ..output import plots
+
+    spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
+    return plots.png_bytes(plots.probe_figure(
+        freqs, [(p.nodes[0] if p.bare else p.text, p.quantity, v) for p, v in columns],
+        title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
+        resonances=_resonance_marks(circuit, freqs, form)))
+
+
 def cmd_sweep(args) -> None:
     import numpy as np
 
     from ..output.formats import csv_text
 
-    check_output_suffix(args.output, (".csv", ".json"), "-o")
+    check_output_suffix(args.output, (".csv", ".json", ".raw"), "-o")
     check_output_suffix(args.plot, (".png",), "--plot")
+    raw = bool(args.output) and args.output.lower().endswith(".raw")
+    if args.ascii and not raw:
+        raise CliError("--ascii: only for a raw file (-o FILE.raw)")
     io = CommandIO(args, [args.netlist])
     circuit, form = load_solvable(io, args.netlist)
     freqs = frequency_axis(args, circuit)
     probes = probes_of(args, circuit)
+    if raw:
+        return _commit_raw(io, args, circuit, freqs, probes)
     columns = probe_columns(probes, signals(circuit, freqs, probes, form), args.degrees)
 
     if args.output and args.output.lower().endswith(".json"):
@@ -169,7 +228,9 @@ def add_parser(sub) -> None:
                    help="what to report (repeatable; default every node voltage): NODE, v(NODE), "
                         "v(A,B), vm() vdb() vp() vr() vi() of those, i(VNAME) / i(LNAME)")
     s.add_argument("--degrees", action="store_true", help="vp() in degrees (default radians, as ngspice)")
-    s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.json (default: CSV on stdout)")
+    s.add_argument("-o", "--output", metavar="FILE",
+                   help="FILE.csv, FILE.json or FILE.raw (an ngspice raw file; default: CSV on stdout)")
+    s.add_argument("--ascii", action="store_true", help="the raw file as text (default binary, as ngspice)")
     s.add_argument("--plot", metavar="FILE.png", help="plot of the probed quantities")
     add_restrict_includes(s, ".include files")
     s.set_defaults(func=cmd_sweep)
