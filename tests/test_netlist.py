@@ -273,7 +273,9 @@ def test_ignored_dot_commands_and_control_block() -> None:
     [
         ("t\nR1 a 0 1\n.foo bar\n", 3, "unsupported dot-command .foo"),
         ("t\n.noise v(a) V1 dec 10 1 1k\n", 2, "unsupported dot-command .noise"),
-        ("t\n.lib models.lib tt\n", 2, ".lib is not supported"),
+        ("t\n.lib tt\n", 2, ".lib: a section definition outside a library file"),
+        ("t\n.lib a.lib tt extra\n", 2, "expected '.lib FILE SECTION'"),
+        ("t\nR1 a 0 1\n.endl\n", 3, ".endl outside a .lib section"),
         ("t\n.control\nrun\n", 2, ".control block without .endc"),
         ("t\n.endc\n", 2, ".endc without .control"),
     ],

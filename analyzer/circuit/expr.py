@@ -27,6 +27,12 @@ Functions: ``sqrt exp log ln log10 sin cos tan atan abs min max pow``; ``log``
 is the natural logarithm (as in ngspice and HSPICE), ``min``/``max`` take one or
 more arguments, ``pow(x, y) == x**y``. Trigonometric functions take radians.
 
+User functions (``.func name(args) = {expr}``, as ngspice's) are
+:class:`UserFunction` values in the parameter mapping under the key
+:func:`function_key` (``"name()"``, which no parameter name can be), so they are
+scoped per block like ``.param``; a built-in name cannot be redefined, and calls
+nest at most :data:`MAX_DEPTH` deep (a recursive function is an error).
+
 Every failure raises :class:`~analyzer.errors.NetlistError` without a location;
 the netlist parser attaches the file and line.
 """
@@ -34,11 +40,13 @@ from __future__ import annotations
 
 import math
 import re
+from collections import ChainMap
+from dataclasses import dataclass
 from typing import Callable, Mapping
 
 from ..errors import NetlistError
 
-__all__ = ["evaluate", "parse_number", "SCALE_SUFFIXES"]
+__all__ = ["evaluate", "parse_number", "SCALE_SUFFIXES", "UserFunction", "function_key"]
 
 #: SPICE scale suffixes (case-insensitive) as powers of ten; ``mil`` is special.
 SCALE_SUFFIXES: dict[str, int] = {
@@ -192,6 +200,23 @@ _CONSTANTS: dict[str, float] = {"pi": math.pi}
 
 #: names a ``.param`` may not redefine
 RESERVED_NAMES = frozenset(_CONSTANTS)
+#: names a ``.func`` may not redefine
+BUILTIN_FUNCTIONS = frozenset(_FUNCTIONS)
+
+
+@dataclass(frozen=True)
+class UserFunction:
+    """``.func name(args) = {body}``: ``args`` lower-case parameter names, ``body`` the
+    expression text, evaluated with the arguments layered over the caller's parameters."""
+
+    name: str
+    args: tuple[str, ...]
+    body: str
+
+
+def function_key(name: str) -> str:
+    """The key of the user function ``name`` in a parameter mapping."""
+    return name.lower() + "()"
 
 
 def _power(x: float, y: float) -> float:
@@ -224,12 +249,12 @@ MAX_DEPTH = 100
 
 
 class _Parser:
-    def __init__(self, text: str, params: Mapping[str, float]):
+    def __init__(self, text: str, params: Mapping[str, float], depth: int = 0):
         self.text = text
         self.params = params
         self.tokens = _tokenize(text)
         self.i = 0
-        self.depth = 0
+        self.depth = depth  # (a user function's body starts at its caller's depth)
 
     def error(self, tok: _Token, what: str) -> NetlistError:
         return NetlistError(f"syntax error at column {tok.col} in {self.text!r}: {what}")
@@ -312,24 +337,45 @@ class _Parser:
             if key in _CONSTANTS:
                 return _CONSTANTS[key]
             if key in self.params:
-                return float(self.params[key])
+                return self.lookup(key)
             raise NetlistError(f"undefined parameter {tok.text!r} in {self.text!r}")
         if tok.kind == "end":
             raise self.error(tok, "unexpected end of expression")
         raise self.error(tok, f"unexpected {tok.text!r}")
 
-    def call(self, name_tok: _Token, key: str) -> float:
-        if key not in _FUNCTIONS:
-            raise NetlistError(f"unknown function {name_tok.text!r} at column {name_tok.col} in {self.text!r}")
-        lo, hi, fn = _FUNCTIONS[key]
+    def lookup(self, key: str):
+        return float(self.params[key])
+
+    def arguments(self) -> list:
+        """The arguments of a call, from its ``(`` to its ``)``."""
         self.expect("(")
-        args: list[float] = []
+        args: list = []
         if not (self.peek().kind == "op" and self.peek().text == ")"):
             args.append(self.expr(0))
             while self.peek().kind == "op" and self.peek().text == ",":
                 self.next()
                 args.append(self.expr(0))
         self.expect(")")
+        return args
+
+    def user_call(self, fn: UserFunction, args: list):
+        if len(args) != len(fn.args):
+            raise NetlistError(f"{fn.name}() takes {len(fn.args)} argument{'' if len(fn.args) == 1 else 's'}, "
+                               f"got {len(args)} in {self.text!r}")
+        if self.depth >= MAX_DEPTH:
+            raise NetlistError(f"calls of {fn.name}() nested more than {MAX_DEPTH} deep in {self.text!r} "
+                               "(a recursive .func?)")
+        scope = ChainMap(dict(zip(fn.args, args)), self.params)
+        return type(self)(fn.body, scope, self.depth + 1).parse()
+
+    def call(self, name_tok: _Token, key: str) -> float:
+        if key not in _FUNCTIONS:
+            fn = self.params.get(function_key(key))
+            if isinstance(fn, UserFunction):
+                return self.user_call(fn, self.arguments())
+            raise NetlistError(f"unknown function {name_tok.text!r} at column {name_tok.col} in {self.text!r}")
+        lo, hi, fn = _FUNCTIONS[key]
+        args = self.arguments()
         if len(args) < lo or (hi is not None and len(args) > hi):
             want = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
             raise NetlistError(

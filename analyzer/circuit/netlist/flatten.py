@@ -13,9 +13,10 @@ from ..elements import (
     CCCS, CCVS, VCCS, VCVS, Capacitor, Coupling, CurrentSource, Element, IdealTransformer,
     Inductor, Resistor, VoltageSource,
 )
-from ..expr import evaluate_lower
+from ..expr import evaluate_lower, function_key
 from ..frequencies import AcSpec, ac_point_count
 from .fastpath import _PLAIN_ELEMENTS, _nonlinear_word, _PlainLines
+from .functions import parse_func
 from .lexer import _Line, _Tok, parse_value
 from .reader import MAX_NESTING
 from .scope import _Ctx, _check_name
@@ -126,6 +127,12 @@ class _Builder(_PlainLines):
     # -- blocks -------------------------------------------------------------------
     def expand(self, ctx: _Ctx) -> None:
         lines = ctx.block.lines
+        for line in lines:  # user functions first: a .param may call them (ngspice-39)
+            if line.head == ".func":
+                try:
+                    self.func_line(line, ctx)
+                except NetlistError as exc:
+                    _locate(exc, line)
         for line in lines:
             if line.head == ".param":
                 try:
@@ -138,6 +145,14 @@ class _Builder(_PlainLines):
                 statement(line, ctx)
             except NetlistError as exc:
                 _locate(exc, line)
+
+    def func_line(self, line: _Line, ctx: _Ctx) -> None:
+        fn = parse_func(line)
+        key = function_key(fn.name)
+        own = ctx.env.maps[0] if isinstance(ctx.env, ChainMap) else ctx.env  # this block's layer
+        if key in own:
+            raise NetlistError(f".func {fn.name}: defined twice in the same scope", line.loc)
+        ctx.env[key] = fn  # type: ignore[assignment]  # (a key no parameter name can be)
 
     def param_line(self, line: _Line, ctx: _Ctx) -> None:
         pos, pairs = _split_params(line, line.toks[1:], ".param")
@@ -182,7 +197,11 @@ class _Builder(_PlainLines):
 
     def dot(self, line: _Line, ctx: _Ctx) -> None:
         head = line.head
-        if head == ".param":
+        if head in (".param", ".func"):
+            return
+        if head == ".global":
+            if ctx.path:
+                raise NetlistError(".global inside a .subckt (write it at the top level)", line.loc)
             return
         if head in _IGNORED_DOT:
             self.note(head.removesuffix("ure"), line.loc,
@@ -199,8 +218,6 @@ class _Builder(_PlainLines):
             if ctx.path:
                 raise NetlistError(".title inside a .subckt", line.loc)
             self.circuit.title = line.text[len(line.toks[0].text):].strip()
-        elif head == ".lib":
-            raise NetlistError(".lib is not supported (use .include)", line.loc)
         else:
             word = line.toks[0].text
             raise NetlistError(f"unsupported dot-command {word if word.isprintable() else repr(word)}",
@@ -457,6 +474,9 @@ class _Builder(_PlainLines):
             raise NetlistError(
                 f"{name}: subckt instances nested more than {MAX_NESTING} deep", line.loc)
         nodes = [ctx.node(t, line, name) for t in pos[:-1]]
+        shared = [p for p in sub.ports if p in ctx.globals]
+        if shared:
+            raise NetlistError(f".subckt {sub.name}: port {shared[0]!r} is a .global node", sub.loc)
         if len(nodes) != len(sub.ports):
             raise NetlistError(
                 f"{name}: subckt {sub.name!r} has {len(sub.ports)} port(s) "
@@ -482,7 +502,7 @@ class _Builder(_PlainLines):
         assert sub.body is not None
         parent = ctx.env
         if sub.has_params is None:
-            sub.has_params = any(l.head == ".param" for l in sub.body.lines)
+            sub.has_params = any(l.head in (".param", ".func") for l in sub.body.lines)
         if not sub.defaults and not sub.has_params:
             env = parent
         else:
@@ -500,7 +520,7 @@ class _Builder(_PlainLines):
                 if not l.head.startswith(".") and not l.head.startswith("x")
             )
         child = _Ctx(sub.body, path, dict(zip(sub.ports, nodes)), env, ctx.stack + (sub,), local,
-                     frozenset(overrides))
+                     frozenset(overrides), ctx.globals)
         try:
             self.expand(child)
         except NetlistError as exc:

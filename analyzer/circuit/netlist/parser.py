@@ -8,6 +8,7 @@ from ...errors import NetlistError
 from ...inputs import InputError, InputReader
 from ..builder import Circuit
 from .flatten import _Builder
+from .functions import global_nodes
 from .reader import MAX_LINES, _Reader
 from .scope import _Ctx
 from .subckt import MAX_ELEMENTS, _collect, check_element_budget
@@ -42,7 +43,7 @@ def parse(text: str, filename: str | None = None, *, inputs: InputReader | None 
         circuit = Circuit(title)
         circuit.notes.extend(reader.notes)  # the `* analyzer:` lines (data for the commands)
         builder = _Builder(circuit)
-        builder.expand(_Ctx(top, "", {}, {}))
+        builder.expand(_Ctx(top, "", {}, {}, globals=global_nodes(top.lines)))
         if builder.rshunt is not None:  # ngspice: a resistor from every node to ground
             _add_rshunt(circuit, *builder.rshunt)
         circuit.resolve_references()

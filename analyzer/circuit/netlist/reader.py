@@ -118,10 +118,16 @@ class _Reader:
                                "files); the limit is MAX_LINES", loc)
         if text[0] == ".":
             words = text.split(None, 1)
-            if words[0].lower() in (".include", ".inc"):  # before tokenizing: paths are raw text
+            head = words[0].lower()
+            if head in (".include", ".inc"):  # before tokenizing: paths are raw text
                 self._include(_Line(text, loc), words[1].strip() if len(words) > 1 else "",
                               filename, stack)
                 return
+            if head == ".lib":
+                self._library(_Line(text, loc), text.split()[1:], filename, stack)
+                return
+            if head == ".endl":
+                raise NetlistError(".endl outside a .lib section", loc)
         if _RESERVED_RE.search(text) is None:
             words = text.split()
             safe = text.isprintable() or all(w.isprintable() for w in words)
@@ -140,6 +146,36 @@ class _Reader:
                        for t in toks[:-1]):
                     line.words, line.safe, line.expr = words, True, True
             self.lines.append(line)
+
+    def _library(self, line: _Line, args: list[str], filename: str | None, stack: tuple[str, ...]) -> None:
+        """``.lib FILE SECTION``: the lines of FILE between ``.lib SECTION`` and ``.endl``,
+        read as an included file (relative to the file naming it, as ngspice; their own
+        ``.lib`` calls nested; the file's other lines are skipped, its line numbers kept)."""
+        if len(args) != 2:
+            what = ("a section definition outside a library file" if len(args) == 1
+                    else "expected '.lib FILE SECTION'")
+            raise NetlistError(f".lib: {what} (ngspice reads '.lib FILE SECTION', the lines between "
+                               "'.lib SECTION' and '.endl' in FILE)", line.loc)
+        arg, section = args
+        if len(arg) >= 2 and arg[0] == arg[-1] and arg[0] in "\"'":
+            arg = arg[1:-1]
+        base = os.path.dirname(filename) if filename else ""
+        shown = os.path.normpath(os.path.join(base, os.path.expanduser(arg)))
+        key = f"{os.path.realpath(shown)} [{section.lower()}]"
+        if len(stack) > MAX_NESTING:
+            raise NetlistError(f".lib: files nested more than {MAX_NESTING} deep", line.loc)
+        if key in stack:
+            chain = " -> ".join([*(os.path.basename(s) for s in stack), os.path.basename(key)])
+            raise NetlistError(f".lib cycle: {chain}", line.loc)
+        try:
+            text = self.inputs.read(shown, what=f".lib {quote(arg)}", location=line.loc).text
+        except InputError as exc:
+            raise NetlistError(exc.message, exc.location) from None
+        body = library_section(text, section)
+        if body is None:
+            raise NetlistError(f".lib {quote(arg)}: no section {section!r} ('.lib {section}' ... '.endl')",
+                               line.loc)
+        self.read(body, shown, has_title=False, stack=stack + (key,))
 
     def _include(self, line: _Line, arg: str, filename: str | None, stack: tuple[str, ...]) -> None:
         if len(arg) >= 2 and arg[0] == arg[-1] and arg[0] in "\"'":
@@ -171,3 +207,24 @@ class _Reader:
         start = len(self.lines)
         self.read(text, shown, has_title=False, stack=stack + (key,))
         self.cache[key] = self.lines[start:]
+
+
+def library_section(text: str, section: str) -> str | None:
+    """The lines of library ``text`` between ``.lib SECTION`` and the next ``.endl``
+    (case-insensitive), every other line blanked so that line numbers stay those of the
+    file; None when the file has no such section."""
+    out: list[str] = []
+    inside = found = False
+    want = section.lower()
+    for raw in _iter_lines(text):
+        words = raw.split()
+        head = words[0].lower() if words else ""
+        if not inside and head == ".lib" and len(words) == 2 and words[1].lower() == want and not found:
+            inside = found = True
+            out.append("")
+        elif inside and head == ".endl":
+            inside = False
+            out.append("")
+        else:
+            out.append(raw if inside else "")
+    return "\n".join(out) + "\n" if found else None

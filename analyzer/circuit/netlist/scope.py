@@ -32,6 +32,7 @@ class _Ctx:
     stack: tuple[_Subckt, ...] = ()
     local: frozenset[str] = frozenset()  # lower-case element names of this body
     fixed: frozenset[str] = frozenset()  # parameters the instance line sets (they win, as in ngspice)
+    globals: frozenset[str] = frozenset()  # .global nodes: the same node in every subcircuit
 
     def __post_init__(self) -> None:
         self.prefix = f"{self.path.lower()}." if self.path else ""  # of internal nodes
@@ -45,7 +46,7 @@ class _Ctx:
         _check_name(tok.text, "node name", line, elem)
         if n in self.ports:
             return self.ports[n]
-        return self.prefix + n if self.path else n
+        return self.prefix + n if self.path and n not in self.globals else n
 
     def plain_node(self, word: str) -> str:
         """:meth:`node` of a word of a safe plain line (nothing to check)."""
@@ -55,7 +56,7 @@ class _Ctx:
         ports = self.ports
         if n in ports:
             return ports[n]
-        return self.prefix + n if self.path else n
+        return self.prefix + n if self.path and n not in self.globals else n
 
     def name(self, local_name: str) -> str:
         return f"{local_name[0]}.{self.path}.{local_name}" if self.path else local_name
