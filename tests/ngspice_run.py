@@ -59,3 +59,22 @@ def read_binary_raw(data: bytes) -> tuple[list[str], np.ndarray]:
 def wrdata_columns(path: Path) -> np.ndarray:
     """The numbers of an ngspice ``wrdata`` file, ``(rows, columns)``."""
     return np.loadtxt(path, ndmin=2)
+
+
+def against_ngspice(workdir: Path, deck: str, nodes: list[str], rtol: float = 1e-12) -> dict[str, np.ndarray]:
+    """Run ``deck`` (written to ``workdir/deck.cir``, beside any files it reads) in ngspice
+    (``-r``) and through the package's parser and sweep at ngspice's frequencies; assert
+    the voltages of ``nodes`` agree; return ours, ``(F,)`` complex each."""
+    from analyzer.analysis.sweep import sweep
+    from analyzer.circuit.netlist import parse_file
+
+    run(deck, workdir, "-r", "ng.raw")
+    names, data = read_binary_raw((workdir / "ng.raw").read_bytes())
+    result = sweep(parse_file(workdir / "deck.cir"), data[:, 0].real)
+    out = {}
+    for n in nodes:
+        theirs = data[:, names.index(f"v({n})")]
+        np.testing.assert_allclose(result.voltage(n), theirs, rtol=rtol, atol=rtol * np.abs(theirs).max(),
+                                   err_msg=n)
+        out[n] = result.voltage(n)
+    return out

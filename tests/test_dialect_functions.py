@@ -11,23 +11,12 @@ import pytest
 from analyzer.analysis.sweep import sweep
 from analyzer.circuit.netlist import parse, parse_file
 from analyzer.errors import NetlistError
-from ngspice_run import read_binary_raw, run
+from ngspice_run import against_ngspice, read_binary_raw, run
 
 
-def _against_ngspice(tmp_path: Path, deck: str, nodes: list[str], rtol: float = 1e-12) -> dict[str, complex]:
-    """Run ``deck`` (written to ``tmp_path/deck.cir``, beside its library files) in ngspice
-    and here; the node voltages at its one frequency, after checking they agree."""
-    run(deck, tmp_path, "-r", "ng.raw")
-    names, data = read_binary_raw((tmp_path / "ng.raw").read_bytes())
-    circuit = parse_file(tmp_path / "deck.cir")
-    result = sweep(circuit, data[:, 0].real)
-    out = {}
-    for n in nodes:
-        theirs = data[:, names.index(f"v({n})")]
-        np.testing.assert_allclose(result.voltage(n), theirs, rtol=rtol, atol=rtol * np.abs(theirs).max(),
-                                   err_msg=n)
-        out[n] = complex(result.voltage(n)[0])
-    return out
+def _against_ngspice(tmp_path: Path, deck: str, nodes: list[str]) -> dict[str, complex]:
+    """The node voltages at the deck's first frequency, after checking ngspice's agree."""
+    return {n: complex(v[0]) for n, v in against_ngspice(tmp_path, deck, nodes).items()}
 
 
 FUNC_DECK = """functions

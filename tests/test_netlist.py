@@ -200,7 +200,7 @@ def test_all_element_kinds() -> None:
         ("V1 a", "too few fields"),
         ("E1 a 0 b", "too few fields"),
         ("E1 a 0 POLY(1) b 0 1 2", "POLY controlled sources are not supported"),
-        ("G1 a 0 value={v(b)}", "VALUE controlled sources are not supported"),
+        ("G1 a 0 value={v(b)*v(b)}", "G1: a product of two signals is not linear in node voltages"),
         ("F1 a 0 V1", "too few fields"),
         ("N1 p 0 s 0", "too few fields"),
         ("N1 p 0 s 0 0", "turns ratio must be non-zero"),

@@ -16,6 +16,7 @@ from ..elements import (
 from ..expr import evaluate_lower, function_key
 from ..frequencies import AcSpec, ac_point_count
 from .fastpath import _PLAIN_ELEMENTS, _nonlinear_word, _PlainLines
+from .behavioural import is_value_form, value_source
 from .functions import parse_func
 from .lexer import _Line, _Tok, parse_value
 from .reader import MAX_NESTING
@@ -421,6 +422,9 @@ class _Builder(_PlainLines):
                     "(only linear gains)", line.loc)
 
     def _vc(self, cls: type, what: str, line: _Line, ctx: _Ctx, name: str, args: list[_Tok]) -> None:
+        if is_value_form(name, args):  # VALUE={...}: built if linear, else refused
+            value_source(self, line, ctx, name, args)
+            return
         self._reject_nonlinear(line, name, args, 2)
         self.arity(line, name, args, 5, f"{name[0].upper()}name n+ n- nc+ nc- {what}")
         nodes = [ctx.node(t, line, name) for t in args[:4]]
