@@ -177,7 +177,22 @@ def cmd_export_spice(args) -> None:
 
     io = CommandIO(args, [args.netlist])
     circuit = load_circuit(io, args.netlist)
-    io.commit(export_ngspice(circuit))
+    deck = export_ngspice(circuit)  # (its refusals hold for both forms)
+    if args.keep_hierarchy:
+        deck = _hierarchical_deck(io, args.netlist)
+    io.commit(deck)
+
+
+def _hierarchical_deck(io, path: str) -> str:
+    """``--keep-hierarchy``: the source's lines with .subckt, X and .param kept (the
+    netlist was parsed already: this reads the same files again, under the same policy)."""
+    from ..circuit.spice_hierarchy import export_hierarchical
+
+    reader = io.reader(path)
+    try:
+        return export_hierarchical(path, inputs=reader)
+    finally:
+        io.protect(reader)
 
 
 def add_parsers(sub) -> None:
@@ -199,5 +214,7 @@ def add_parsers(sub) -> None:
     e = sub.add_parser("export-spice", help="write a deck that ngspice runs unchanged")
     e.add_argument("netlist")
     e.add_argument("-o", "--output", metavar="DECK", required=True)
+    e.add_argument("--keep-hierarchy", action="store_true",
+                   help="keep .subckt, X, .param and expressions as in the source (default: flat, numbers)")
     add_restrict_includes(e, ".include files")
     e.set_defaults(func=cmd_export_spice)
