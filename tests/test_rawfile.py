@@ -182,7 +182,8 @@ def test_probes_choose_the_vectors(tmp_path: Path, capsys):
     deck.write_text(MIXED.format(ac="lin 5 100 500"))
     path = tmp_path / "p.raw"
     assert main(["sweep", str(deck), "-o", str(path), "--probe", "vdb(out)", "--probe", "I(H1)",
-                 "--probe", "v(in,x1.m)", "--probe", "out"]) == 0
+                 "--probe", "v(in,x1.m)", "--probe", "out", "--plot", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the raw file and its plot
     assert "note: the raw file holds the vectors vdb(out), v(in,x1.m) are formed from" in capsys.readouterr().err
     names, data = read_binary_raw(path.read_bytes())
     assert names == ["frequency", "v(out)", "v(in)", "v(x1.m)", "i(h1)"]
