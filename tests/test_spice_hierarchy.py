@@ -102,11 +102,23 @@ def test_included_files_are_inlined_and_names_kept_apart(tmp_path):
     other.mkdir()
     v = _ngspice(other, deck, "hier")
     # 1k in series with 4 x 1k reflected: V(p) = 4/5, V(s) = V(p)/2
-    np.testing.assert_allclose(v["v(p)"], 0.8, rtol=1e-9)
-    np.testing.assert_allclose(v["v(s)"], 0.4, rtol=1e-9)
+    np.testing.assert_allclose(v["v(p)"], 0.8, rtol=1e-8)  # (the 1 TΩ shunts: ~1e-9 here)
+    np.testing.assert_allclose(v["v(s)"], 0.4, rtol=1e-8)  # (the 1 TΩ shunts: ~1e-9 here)
 
 
 def test_refusals_of_the_flat_export_hold(tmp_path, capsys):
     (tmp_path / "h.cir").write_text("h\nV1 a 0 AC 1\nL1 a 0 1m loss_factor=0.1\n.ac lin 1 1k 1k\n.end\n")
     assert main(["export-spice", str(tmp_path / "h.cir"), "-o", str(tmp_path / "o.cir"), "--keep-hierarchy"]) == 2
     assert "hysteretic inductor" in capsys.readouterr().err and not (tmp_path / "o.cir").exists()
+
+
+def test_nested_definitions_and_a_parameter_of_the_outer_one(tmp_path):
+    source = ("nested\n.subckt outer a b params: k=2\n.subckt inner p q\nN1 p 0 q 0 {k}\n.ends inner\n"
+              "X1 a b inner\nRb b 0 1k\n.ends outer\nV1 in 0 AC 1\nR0 in x 1k\nX9 x y outer k=3\n"
+              ".ac lin 1 100 100\n.end\n")
+    deck = _export(tmp_path, source, "--keep-hierarchy")
+    assert "  .subckt inner p q" in deck.splitlines() and "    XN1 p 0 q 0 analyzer_ntx params: n={k}" in deck
+    v = _ngspice(tmp_path, deck, "hier")
+    # k = 3: 1k on the secondary is 9k on the primary, under R0 = 1k
+    np.testing.assert_allclose(v["v(x)"], 0.9, rtol=1e-8)  # (the 1 TΩ shunts: ~1e-9 here)
+    np.testing.assert_allclose(v["v(y)"], 0.3, rtol=1e-8)  # (the 1 TΩ shunts: ~1e-9 here)
