@@ -141,3 +141,15 @@ def test_lib_errors_name_the_line(tmp_path):
     (tmp_path / "libs" / "models.lib").write_text(".lib fast\n.lib models.lib fast\n.endl\n")
     with pytest.raises(NetlistError, match=".lib cycle"):
         parse_file(tmp_path / "deck.cir")
+
+
+def test_lib_obeys_restrict_includes(tmp_path, capsys):
+    from analyzer.cli import main
+
+    _write_libs(tmp_path)
+    (tmp_path / "decks").mkdir()
+    deck = tmp_path / "decks" / "d.cir"
+    deck.write_text(LIB_DECK.format(corner="slow").replace("libs/", "../libs/"))
+    assert main(["sweep", str(deck), "--restrict-includes"]) == 2
+    assert f"{deck}:3: .lib '../libs/models.lib'" in capsys.readouterr().err
+    assert main(["sweep", str(deck)]) == 0
