@@ -223,7 +223,7 @@ def test_sweep_probe_json_and_degrees(ngspice_results, tmp_path):
     assert main(["sweep", str(deck), "--probe", "vp(out)", "--probe", "vp(o3)", "--probe", "vp(in,o3)",
                  "--probe", "out", "--probe", "i(v1)", "--degrees", "-o", str(out)]) == 0
     doc = json.loads(out.read_text())
-    assert set(doc) == {"frequency_hz", "voltages", "probes"}
+    assert set(doc) == {"frequency_hz", "voltages", "probes", "solver"}
     assert list(doc["voltages"]) == ["out"] and set(doc["voltages"]["out"]) == {"re", "im"}
     for k, text in enumerate(["vp(out)", "vp(o3)", "vp(in,o3)"], start=1):
         mine = np.array(doc["probes"][text])  # a real quantity: a plain list of numbers

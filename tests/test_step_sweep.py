@@ -115,7 +115,7 @@ def test_command_line_step_json(ngspice_runs, tmp_path):
     assert [s["params"] for s in doc["steps"]] == [{"rv": 1e3, "cval": 3e-7}, {"rv": 3e3, "cval": 3e-7}]
     for s in doc["steps"]:
         f, vdb, _ = ngspice_runs[(s["params"]["rv"], s["params"]["cval"])]
-        assert set(s) == {"params", "frequency_hz", "voltages", "probes"}
+        assert set(s) == {"params", "frequency_hz", "voltages", "probes", "solver"}
         np.testing.assert_array_equal(s["frequency_hz"], f)
         np.testing.assert_allclose(s["probes"]["vdb(out)"], vdb, rtol=0, atol=1e-8)
         v = np.array(s["voltages"]["out"]["re"]) + 1j * np.array(s["voltages"]["out"]["im"])

@@ -159,6 +159,73 @@ def _check_rows(runs: int, points: int) -> None:
                        f"at most {MAX_POINTS:,} are written (fewer steps or points)")
 
 
+#: element letters whose branch current ngspice writes to its raw file (our N has none in ngspice)
+_RAW_BRANCH_LETTERS = ("V", "L", "E", "H")
+
+
+def raw_vectors(args, circuit, probes) -> tuple[list[str], list[str]]:
+    """``(nodes, elements)`` written to a raw file: what ngspice writes for ``.ac`` (every
+    node voltage, every V / L / E / H branch current) without ``--probe``; with it, the
+    node voltages and branch currents the probes read, in the order named (a reader
+    forms ``vdb()``, ``v(a,b)`` ... from them, as from ngspice's raw files)."""
+    if not args.probe:
+        return ([n for n in circuit.nodes if n != "0"],
+                [e.name for e in circuit if e.has_branch and e.letter in _RAW_BRANCH_LETTERS])
+    nodes = [n for p in probes if p.kind == "voltage" for n in p.nodes if n != "0"]
+    elements = [p.element for p in probes if p.kind == "current"]
+    return list(dict.fromkeys(nodes)), list(dict.fromkeys(elements))
+
+
+def _commit_raw(io, args, circuit, runs, freqs, probes, measures) -> None:
+    """``-o FILE.raw``: one AC plot per run (binary, ``--ascii`` text; a ``.step`` run's
+    plot titled with its parameters, as ngspice's loops write one plot each) and the
+    ``--plot`` (one run only)."""
+    import sys
+
+    from ..analysis.sweep import sweep
+    from ..circuit.netlist import restamp
+    from ..output.rawfile import RawFileError, RawPlot, RawVector, raw_bytes
+
+    stepped = bool(runs[0])
+    if stepped and args.plot:
+        raise CliError("--plot with a stepped sweep to a raw file: plot from -o FILE.csv or FILE.json")
+    if measures:
+        print(f"{args.netlist}: note: the .meas lines are not evaluated for a raw-file output "
+              "(-o FILE.csv or FILE.json prints them)", file=sys.stderr)
+    derived = [p.text for p in probes if p.quantity != "complex" or len(p.nodes) == 2]
+    if derived:
+        print(f"{args.netlist}: note: the raw file holds the vectors {', '.join(derived)} are "
+              "formed from (as ngspice's raw files do)", file=sys.stderr)
+    spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
+    plots, result = [], None
+    for params in runs:
+        c = restamp(circuit, params) if params else circuit
+        nodes, elements = raw_vectors(args, c, probes)
+        result = sweep(c, freqs)
+        vectors = ([RawVector(n, "voltage", result.voltage(n)) for n in nodes]
+                   + [RawVector(e, "current", result.current(e)) for e in elements])
+        title = f"{c.title} ({step_label(params)})" if params else c.title
+        plots.append(RawPlot(title, freqs, vectors, log_scale=spacing != "lin"))
+    try:
+        data = raw_bytes(plots, binary=not args.ascii)
+    except RawFileError as exc:
+        raise CliError(exc.message, Location(args.netlist)) from None
+    fig = None
+    if args.plot:
+        fig = _figure(args, circuit, freqs, probe_columns(probes, result, args.degrees), None)
+    io.commit(data, fig)
+
+
+def _figure(args, circuit, freqs, columns, form) -> bytes:
+    from ..output import plots
+
+    spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
+    return plots.png_bytes(plots.probe_figure(
+        freqs, [(p.nodes[0] if p.bare else p.text, p.quantity, v) for p, v in columns],
+        title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
+        resonances=_resonance_marks(circuit, freqs, form)))
+
+
 def cmd_sweep(args) -> None:
     import numpy as np
 
@@ -167,8 +234,11 @@ def cmd_sweep(args) -> None:
     from ..output.formats import csv_text
     from .common import solvable_form
 
-    check_output_suffix(args.output, (".csv", ".json"), "-o")
+    check_output_suffix(args.output, (".csv", ".json", ".raw"), "-o")
     check_output_suffix(args.plot, (".png",), "--plot")
+    raw = bool(args.output) and args.output.lower().endswith(".raw")
+    if args.ascii and not raw:
+        raise CliError("--ascii: only for a raw file (-o FILE.raw)")
     io = CommandIO(args, [args.netlist])
     circuit, form = load_solvable(io, args.netlist, keep_statements=bool(args.step),
                                   uses=frozenset({"step", "meas"}))
@@ -177,6 +247,8 @@ def cmd_sweep(args) -> None:
     freqs = frequency_axis(args, circuit)
     _check_rows(len(runs), freqs.size)
     probes = probes_of(args, circuit)
+    if raw:
+        return _commit_raw(io, args, circuit, runs, freqs, probes, measures)
     needed = probes + [p for m in measures for p in sweep_measures.probes_of_measurement(m)]
     results = []  # (params, columns, measurement report or None) per run
     for params in runs:
@@ -254,7 +326,9 @@ def add_parser(sub) -> None:
                         "'NAME start stop incr', '[param] NAME list v1 v2 ...', "
                         "'dec|oct NAME start stop n'; replaces the deck's .step of NAME")
     s.add_argument("--degrees", action="store_true", help="vp() in degrees (default radians, as ngspice)")
-    s.add_argument("-o", "--output", metavar="FILE", help="FILE.csv or FILE.json (default: CSV on stdout)")
+    s.add_argument("-o", "--output", metavar="FILE",
+                   help="FILE.csv, FILE.json or FILE.raw (an ngspice raw file; default: CSV on stdout)")
+    s.add_argument("--ascii", action="store_true", help="the raw file as text (default binary, as ngspice)")
     s.add_argument("--plot", metavar="FILE.png", help="plot of the probed quantities")
     add_restrict_includes(s, ".include files")
     s.set_defaults(func=cmd_sweep)

@@ -10,6 +10,7 @@ from ...errors import NetlistError
 from ...inputs import InputError, InputReader
 from ..builder import Circuit
 from .flatten import _Builder
+from .functions import global_nodes
 from .reader import MAX_LINES, _Reader
 from .scope import _Ctx
 from .subckt import MAX_ELEMENTS, _collect, check_element_budget
@@ -92,7 +93,8 @@ def _build(statements: _Statements, params: Mapping[str, float]) -> Circuit:
     circuit = Circuit(statements.title)
     circuit.notes.extend(statements.notes)  # the `* analyzer:` lines (data for the commands)
     builder = _Builder(circuit)
-    top = _Ctx(statements.top, "", {}, dict(params), fixed=frozenset(params))
+    top = _Ctx(statements.top, "", {}, dict(params), fixed=frozenset(params),
+               globals=global_nodes(statements.top.lines))
     builder.expand(top)
     circuit.params = dict(top.env)
     if builder.rshunt is not None:  # ngspice: a resistor from every node to ground
