@@ -206,3 +206,31 @@ def test_raw_errors(tmp_path: Path, capsys):
         raw_bytes([RawPlot("t", f, [RawVector("a b", "voltage", f)])])
     with pytest.raises(ValueError, match="shape"):
         raw_bytes([RawPlot("t", f, [RawVector("a", "voltage", np.ones(2))])])
+
+
+def test_a_stepped_sweep_writes_one_plot_per_run_equal_to_ngspice(tmp_path: Path, capsys):
+    """``.step`` to a raw file: one AC plot per run, in the runs' order; each plot, loaded by
+    ngspice itself, equals ngspice's own sweep of the deck with that run's value written in."""
+    deck = (Path(__file__).parent.parent / "netlists" / "ngspice_step_meas.cir").read_text()
+    src = tmp_path / "lc.cir"
+    src.write_text(deck)
+    path = tmp_path / "lc.raw"
+    assert main(["sweep", str(src), "--probe", "out", "-o", str(path)]) == 0
+    assert "the .meas lines are not evaluated for a raw-file output" in capsys.readouterr().err
+    assert path.read_bytes().count(b"Binary:\n") == 3
+    for k, rl in enumerate((25, 50, 100), start=1):
+        ours = _load_in_ngspice(tmp_path, path, ["v(out)"], plot=f"ac{k}")
+        one = re.sub(r"^\.step .*$", "", deck, flags=re.M).replace("rl=50", f"rl={rl}")
+        one = re.sub(r"^\.meas .*$", "", one, flags=re.M)
+        run(one, tmp_path, "-r", f"ng{rl}.raw", name=f"ng{rl}.cir")
+        names, ref = read_binary_raw((tmp_path / f"ng{rl}.raw").read_bytes())
+        np.testing.assert_array_equal(ours[:, 0], ref[:, names.index("frequency")].real)
+        np.testing.assert_allclose(ours[:, 1] + 1j * ours[:, 2], ref[:, names.index("v(out)")], rtol=1e-9, atol=0)
+
+
+def test_a_stepped_raw_file_refuses_a_plot(tmp_path: Path, capsys):
+    src = tmp_path / "lc.cir"
+    src.write_text((Path(__file__).parent.parent / "netlists" / "ngspice_step_meas.cir").read_text())
+    assert main(["sweep", str(src), "-o", str(tmp_path / "lc.raw"), "--plot", str(tmp_path / "p.png")]) == 2
+    assert "--plot with a stepped sweep to a raw file" in capsys.readouterr().err
+    assert not (tmp_path / "lc.raw").exists() and not (tmp_path / "p.png").exists()
