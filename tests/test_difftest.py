@@ -9,9 +9,8 @@ Three parts:
    ``DIFFTEST_DECKS=600`` for a large run, or run ``cd tests && python -m difftest.run``
    for the statistics table. The 40-digit roots need mpmath (``pip install mpmath``);
    without it the roots stay double precision and the accuracy tests are skipped;
-3. the minimised decks of every item of issue 17 as regression tests. Those of item 5 (the
-   dialect) fail on this code and are marked ``xfail(strict=True)`` until its fix lands:
-   then remove the marks.
+3. the minimised decks of every item of issue 17 as regression tests (item 5's, the dialect,
+   compared with what ngspice-39 does on the same decks).
 """
 from __future__ import annotations
 
@@ -193,8 +192,6 @@ def test_sample_band_edges_keep_their_modes(sample):
 
 
 # ---- 3. regression decks of issue 17 -------------------------------------------------------
-ITEM = "issue 17 item {}: fails on this code until its fix ({}, prototyped in commit bbf96a4) lands"
-
 
 def test_item1_fast_path_with_capacitors_only_between_nodes():
     """A1: M singular (C1, C2 only between nodes, node a without capacitance). 8 points
@@ -358,7 +355,6 @@ def test_a_mode_outside_the_widest_region_is_said(monkeypatch):
     assert len(note) == 1 and note[0].startswith("2 natural frequencies") and "11399.5+2906.61j" in note[0]
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
 @pytest.mark.parametrize("expr", ["2^3^2", "2**3**2"])
 def test_item5_power_is_left_associative_as_in_ngspice(expr):
     """ngspice-39: {2^3^2} = {2**3**2} = 64 (checked by running it)."""
@@ -366,7 +362,6 @@ def test_item5_power_is_left_associative_as_in_ngspice(expr):
     assert c["R1"].value == 64.0
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
 def test_item5_instance_parameter_overrides_the_body_param():
     """ngspice-39: X1 (rv=2k) gets 2 kΩ, X2 (no override) the body's 1 kΩ over the
     header default 5k."""
@@ -375,7 +370,6 @@ def test_item5_instance_parameter_overrides_the_body_param():
     assert (c["R.X1.R1"].value, c["R.X2.R1"].value) == (2e3, 1e3)
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
 def test_item5_options_rshunt_adds_a_resistor_at_every_node():
     """ngspice-39 with .options rshunt=1k: v(n1) = 358.478 − 225.082j at 100 Hz (the
     closed form below, with 1 kΩ from n1 and n2 to ground)."""
@@ -388,7 +382,6 @@ def test_item5_options_rshunt_adds_a_resistor_at_every_node():
     np.testing.assert_allclose(v, v1, rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=ITEM.format(5, "item5-dialect.patch"))
 def test_item5_control_alter_is_refused_naming_its_line():
     """ngspice-39 runs `alter R1 = 2k` (v(n1) = 2000); ignoring it is a wrong answer."""
     text = "t\nI1 0 n1 AC 1\nR1 n1 0 1k\n.ac lin 1 100 100\n.control\nalter R1 = 2k\nrun\n.endc\n.end\n"
