@@ -40,6 +40,15 @@ TWO_PI = 2.0 * math.pi
 # ---------------------------------------------------------------------------
 # small validation helpers
 # ---------------------------------------------------------------------------
+def _station(value) -> int:
+    """A station number: an integer >= 0 (a bool is not one)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ModelError(f"station: must be an integer, got {value!r}")
+    if value < 0:
+        raise ModelError(f"station: must be >= 0, got {value}")
+    return int(value)
+
+
 def _positive_scalar(name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ModelError(f"{name}: must be a number, got {value!r}")
@@ -293,11 +302,7 @@ class SprungMass:
     name: str | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.station, bool) or not isinstance(self.station, (int, np.integer)):
-            raise ModelError(f"station: must be an integer, got {self.station!r}")
-        if self.station < 0:
-            raise ModelError(f"station: must be >= 0, got {self.station}")
-        object.__setattr__(self, "station", int(self.station))
+        object.__setattr__(self, "station", _station(self.station))
         object.__setattr__(self, "mass", _positive_scalar("mass", self.mass))
         object.__setattr__(self, "K", _positive_scalar("K", self.K))
         if self.damping is not None:
@@ -476,11 +481,7 @@ class Force:
     unbalance: float | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.station, bool) or not isinstance(self.station, (int, np.integer)):
-            raise ModelError(f"station: must be an integer, got {self.station!r}")
-        if self.station < 0:
-            raise ModelError(f"station: must be >= 0, got {self.station}")
-        object.__setattr__(self, "station", int(self.station))
+        object.__setattr__(self, "station", _station(self.station))
         if self.law not in FORCE_LAWS:
             from .stations import did_you_mean
 
