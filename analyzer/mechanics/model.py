@@ -343,7 +343,7 @@ class SprungMass:
         if len(given) != 1:
             raise ModelError(
                 "mass: give exactly one of 'mass' and 'fraction'"
-                + (f" (got both)" if len(given) == 2 else "")
+                + (" (got both)" if len(given) == 2 else "")
             )
         if fraction is not None:
             frac = _positive_scalar("fraction", fraction)

@@ -338,14 +338,19 @@ def _table_line(text: str | None, table: str, index: int | None = None, key: str
     return found
 
 
+def _strict_table(ctx: _Ctx, t: Any, name: str, keys: set[str]) -> None:
+    """``[name]`` must be a table of ``keys`` only: an error at the table's (or the key's) line."""
+    if not isinstance(t, dict):
+        raise ctx.error_at(f"{name}: must be a table ([{name}])", _table_line(ctx.text, name))
+    for key in t:
+        if key not in keys:
+            raise ctx.error_at(f"{name}.{_key(key)}: unknown key{did_you_mean(key, keys)}; the keys of [{name}] "
+                               f"are {', '.join(sorted(keys))}", _table_line(ctx.text, name, key=key))
+
+
 def _damping(ctx: _Ctx, t: Any) -> float:
     p = "damping."
-    if not isinstance(t, dict):
-        raise ctx.error_at("damping: must be a table ([damping])", _table_line(ctx.text, "damping"))
-    for key in t:
-        if key not in DAMPING_KEYS:
-            raise ctx.error_at(f"{p}{key}: unknown key{did_you_mean(key, DAMPING_KEYS)}; the keys of [damping] "
-                               f"are {', '.join(sorted(DAMPING_KEYS))}", _table_line(ctx.text, "damping", key=key))
+    _strict_table(ctx, t, "damping", DAMPING_KEYS)
     line = _table_line(ctx.text, "damping", key="loss_factor")
     if "loss_factor" not in t:
         raise ctx.error_at(f"{p}loss_factor: missing (the hysteretic loss factor of the hull, e.g. 0.02)", line)
@@ -404,12 +409,7 @@ def _forces(ctx: _Ctx, items: Any, beam: Beam) -> tuple[Force, ...]:
 
 def _forced(ctx: _Ctx, t: Any) -> tuple[float, ...]:
     p = "forced."
-    if not isinstance(t, dict):
-        raise ctx.error_at("forced: must be a table ([forced])", _table_line(ctx.text, "forced"))
-    for key in t:
-        if key not in FORCED_KEYS:
-            raise ctx.error_at(f"{p}{key}: unknown key{did_you_mean(key, FORCED_KEYS)}; the keys of [forced] "
-                               f"are {', '.join(sorted(FORCED_KEYS))}", _table_line(ctx.text, "forced", key=key))
+    _strict_table(ctx, t, "forced", FORCED_KEYS)
     line = _table_line(ctx.text, "forced", key="rpm")
     rpm = t.get("rpm")
     if rpm is None:
