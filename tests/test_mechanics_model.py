@@ -50,14 +50,20 @@ def test_station_table_electrical_columns():
     assert t.shear_flex_electrical_H.shape == (20,)
 
 
-def test_shipped_data_equals_reference(tmp_path):
+#: SHA-256 of the project's reference station table (the specification's
+#: reference/gopher_mariner_nonuniform.csv, 1,417 bytes), so that the check runs in any clone
+REFERENCE_TABLE_SHA256 = "081b792db92e6d7b2cbec91554cee7bc1d1e396e92dd25b24947ea563c153a27"
+
+
+def test_shipped_data_equals_reference():
+    import hashlib
     from pathlib import Path
 
-    shared = Path(__file__).resolve().parents[2] / "shared" / "reference" / "gopher_mariner_nonuniform.csv"
-    if not shared.exists():
-        pytest.skip("shared reference not beside the repository")
     pkg = Path(__file__).resolve().parents[1] / "analyzer" / "data" / "gopher_mariner_nonuniform.csv"
-    assert pkg.read_text() == shared.read_text()
+    assert hashlib.sha256(pkg.read_bytes()).hexdigest() == REFERENCE_TABLE_SHA256
+    shared = Path(__file__).resolve().parents[2] / "shared" / "reference" / "gopher_mariner_nonuniform.csv"
+    if shared.exists():  # beside the repository (the developers' machine): byte for byte too
+        assert pkg.read_bytes() == shared.read_bytes()
 
 
 @pytest.mark.parametrize(
