@@ -53,7 +53,14 @@ def read_binary_raw(data: bytes) -> tuple[list[str], np.ndarray]:
     names = [header[start + k].split("\t")[2] for k in range(nvars)]
     body = np.frombuffer(data, dtype="<f8", count=npoints * nvars * 2, offset=at)
     values = body.reshape(npoints, nvars, 2)
-    return names, values[..., 0] + 1j * values[..., 1]
+    out = np.empty((npoints, nvars), dtype=complex)
+    out.real = values[..., 0]
+    out.imag = values[..., 1]
+    # ngspice-39 leaves the frequency's imaginary part uninitialised (CKTacDump): garbage,
+    # now and then an inf or NaN bit pattern, which `re + 1j * im` would spread into the real
+    # part (the package's reader, analyzer.analysis.ngspice, reads the real part only too)
+    out[:, 0] = values[:, 0, 0]
+    return names, out
 
 
 def wrdata_columns(path: Path) -> np.ndarray:
