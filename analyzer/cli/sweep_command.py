@@ -212,18 +212,25 @@ def _commit_raw(io, args, circuit, runs, freqs, probes, measures) -> None:
         raise CliError(exc.message, Location(args.netlist)) from None
     fig = None
     if args.plot:
-        fig = _figure(args, circuit, freqs, probe_columns(probes, result, args.degrees), None)
+        fig = _figure(args, circuit, freqs, [({}, probe_columns(probes, result, args.degrees))], None)
     io.commit(data, fig)
 
 
-def _figure(args, circuit, freqs, columns, form) -> bytes:
+def _figure(args, circuit, freqs, runs, form) -> bytes:
+    """The ``--plot`` of the probed quantities: ``runs`` is ``[(params, columns)]``, one per
+    ``.step`` run (``params`` empty when not stepped: then the resonances are marked)."""
     from ..output import plots
 
     spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
+    stepped = bool(runs[0][0])
+    series = []
+    for params, cols in runs:
+        tag = f" {step_label(params)}" if params else ""
+        series += [((f"v({p.nodes[0]})" if p.bare and tag else p.nodes[0] if p.bare else p.text) + tag,
+                    p.quantity, v) for p, v in cols]
     return plots.png_bytes(plots.probe_figure(
-        freqs, [(p.nodes[0] if p.bare else p.text, p.quantity, v) for p, v in columns],
-        title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
-        resonances=_resonance_marks(circuit, freqs, form)))
+        freqs, series, title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
+        resonances=None if stepped else _resonance_marks(circuit, freqs, form)))
 
 
 def cmd_sweep(args) -> None:
@@ -293,17 +300,7 @@ def cmd_sweep(args) -> None:
             measured += sweep_measures.text_block(report, step_label(params))
     fig = None
     if args.plot:
-        from ..output import plots
-
-        spacing = args.spacing or (circuit.ac.spacing if circuit.ac else "lin")
-        series = []
-        for params, cols, _, _ in results:
-            tag = f" {step_label(params)}" if params else ""
-            series += [((f"v({p.nodes[0]})" if p.bare and tag else p.nodes[0] if p.bare else p.text) + tag,
-                        p.quantity, v) for p, v in cols]
-        fig = plots.png_bytes(plots.probe_figure(
-            freqs, series, title=circuit.title, log_x=spacing != "lin", degrees=args.degrees,
-            resonances=None if stepped else _resonance_marks(circuit, freqs, form)))
+        fig = _figure(args, circuit, freqs, [(params, cols) for params, cols, _, _ in results], form)
     io.commit(text, fig, report=measured)
 
 
