@@ -321,18 +321,25 @@ def condensed(system: LumpedSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return A_m, system.M[np.ix_(keep, keep)], keep
 
 
+def mass_whitened(system: LumpedSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(B, L, keep)``: the condensed strain matrix in mass-whitened coordinates,
+    B = A_eff·L⁻ᵀ with M_mm = L·Lᵀ (Cholesky), so that K − ω²M ~ BᵀB − ω²I; ``keep``: the
+    massive DOFs (see :func:`condensed`). The singular values of B are the ω of the modes."""
+    A_eff, M_mm, keep = condensed(system)
+    try:
+        L = np.linalg.cholesky(M_mm)
+    except np.linalg.LinAlgError:
+        raise ModelError("beam: mass matrix is not positive definite") from None
+    return sla.solve_triangular(L, A_eff.T, lower=True).T, L, keep
+
+
 def lumped_frequencies_and_vectors(system: LumpedSystem) -> tuple[np.ndarray, np.ndarray]:
     """Elastic natural frequencies ω [E] (rad/s, ascending) and mode vectors q [n_dof, E].
 
     Massless DOFs in the vectors are recovered from the condensation. The two
     rigid-body modes are not included (see the module docstring).
     """
-    A_eff, M_mm, keep = condensed(system)
-    try:
-        L = np.linalg.cholesky(M_mm)
-    except np.linalg.LinAlgError:
-        raise ModelError("beam: mass matrix is not positive definite") from None
-    B = sla.solve_triangular(L, A_eff.T, lower=True).T  # A_eff · L⁻ᵀ
+    B, L, keep = mass_whitened(system)
     _, s, Vt = sla.svd(B, full_matrices=False, lapack_driver="gesvd")
     n_el = min(B.shape[0], B.shape[1] - 2)
     s, Vt = s[:n_el], Vt[:n_el]

@@ -44,8 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ...errors import ModelError
-from ..lumped import assemble, condensed, inertia
+from ..lumped import assemble, inertia, mass_whitened
 from ..model import Beam, SprungMass
 from ..modes import ADDED_FRACTION, NODE_THRESHOLD
 from ..paths import SprungArrays
@@ -78,12 +77,7 @@ class BeamBasis:
     @classmethod
     def of(cls, beam: Beam) -> "BeamBasis":
         system = assemble(beam, ())
-        A_eff, M_mm, keep = condensed(system)
-        try:
-            L = np.linalg.cholesky(M_mm)
-        except np.linalg.LinAlgError:
-            raise ModelError("beam: mass matrix is not positive definite") from None
-        B = sla.solve_triangular(L, A_eff.T, lower=True).T  # A_eff·L⁻ᵀ
+        B, L, keep = mass_whitened(system)
         _, s, Vt = sla.svd(B, full_matrices=True, lapack_driver="gesvd")
         n_m = keep.size
         omega2 = np.zeros(n_m)
@@ -164,12 +158,7 @@ def solve_undamped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) 
         V = None
     else:
         w, V = np.linalg.eigh(H)
-    top = w[:, -1]
-    if np.any(np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]) or np.any(w[:, 2] <= RIGID_RTOL * top):
-        k = int(np.flatnonzero((np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]).any(axis=1)
-                               | (w[:, 2] <= RIGID_RTOL * top))[0])
-        raise _ConfigError(k, "the batch solve did not find exactly two rigid-body modes "
-                              "(a mechanism, or a badly conditioned model)")
+    top = _check_two_rigid(w)
     w = w[:, 2:]
     omega = np.sqrt(w)
     keep = np.ones(omega.shape, dtype=bool) if omega_max is None else omega <= omega_max
@@ -224,6 +213,18 @@ class _ConfigError(Exception):
         super().__init__(message)
         self.index = index
         self.message = message
+
+
+def _check_two_rigid(w: np.ndarray) -> np.ndarray:
+    """Eigenvalues ``w`` [C, n] (ascending per configuration) hold exactly two rigid-body
+    zeros, below RIGID_RTOL of the largest, and nothing else there: else the first
+    configuration that fails raises. Returns the largest eigenvalue of each [C]."""
+    top = w[:, -1]
+    bad = (np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]).any(axis=1) | (w[:, 2] <= RIGID_RTOL * top)
+    if np.any(bad):
+        raise _ConfigError(int(np.flatnonzero(bad)[0]), "the batch solve did not find exactly two rigid-body "
+                                                        "modes (a mechanism, or a badly conditioned model)")
+    return top
 
 
 def _certify(basis: BeamBasis, sp: SprungArrays, omega: float, listed: np.ndarray) -> np.ndarray:
@@ -298,12 +299,7 @@ def solve_damped(basis: BeamBasis, sp: SprungArrays, omega_max: float | None) ->
     H[:, np.arange(n_m), np.arange(n_m)] += basis.omega2
     Cm = _stiffness(basis, sp, sp.damping)
     w, V = np.linalg.eigh(H)
-    top = w[:, -1]
-    if np.any(np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]) or np.any(w[:, 2] <= RIGID_RTOL * top):
-        k = int(np.flatnonzero((np.abs(w[:, :2]) > RIGID_RTOL * top[:, None]).any(axis=1)
-                               | (w[:, 2] <= RIGID_RTOL * top))[0])
-        raise _ConfigError(k, "the batch solve did not find exactly two rigid-body modes "
-                              "(a mechanism, or a badly conditioned model)")
+    _check_two_rigid(w)
     V = V[:, :, 2:]  # the elastic basis: the dampers do not move the rigid-body modes (C·r = 0)
     Om = np.sqrt(w[:, 2:])
     E = Om.shape[1]
