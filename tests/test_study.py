@@ -486,3 +486,24 @@ def test_a_model_too_big_for_the_dense_batch_is_refused():
     mid = Model("mid", Beam.uniform(525.0, 1.5e10, 3.49, 400), (SprungMass.from_spec(3, mass=5.0, f0_cpm=300),))
     s = prepare(mid, [("sprung_mass[0].f0_cpm", "100,200")])
     assert s.chunk_size == CHUNK_ENTRIES // 402 ** 2
+
+
+def test_a_study_scratch_file_is_one_the_output_writer_cleans_up(tmp_path):
+    """The table streams into a scratch file beside the target, named as the output writer's
+    temporary files: one a killed study leaves (its pid gone) is removed by the next commit."""
+    import os
+
+    from analyzer.output.atomic import clean_leftovers, is_leftover
+    from analyzer.output.study_files import TableWriter
+
+    w = TableWriter(str(tmp_path / "t.csv"), ["config", "frequency_cpm"])
+    w.write({"config": np.array([0]), "frequency_cpm": np.array([1.5])})
+    (scratch,) = [p for p in tmp_path.iterdir()]
+    assert is_leftover(scratch.name) == os.getpid()
+    assert clean_leftovers(str(tmp_path)) == []  # a live study's scratch file is left alone
+    assert b"".join(w.finish()) == b"config,frequency_cpm\n0,1.5\n"
+    w.close()
+    assert list(tmp_path.iterdir()) == []
+    dead = tmp_path / scratch.name.replace(f"-{os.getpid()}-", "-999999999-")
+    dead.write_text("left by a killed study\n")
+    assert clean_leftovers(str(tmp_path)) == [dead.name]

@@ -20,6 +20,7 @@ from typing import Iterator
 
 import numpy as np
 
+from .atomic import _temp_name
 from .files import OutputError
 from .formats import json_safe
 
@@ -31,9 +32,19 @@ SUFFIXES = (".csv", ".parquet")
 
 def _scratch_beside(path: str | None) -> tuple[int, str]:
     """A private scratch file in the folder of ``path`` (the system's temporary folder
-    for standard output): the same file system as the target, so its size is known to fit."""
+    for standard output): the same file system as the target, so its size is known to fit.
+    Named as the output writer's temporary files (:func:`~analyzer.output.atomic._temp_name`),
+    so one a killed study leaves is removed by the next commit in that folder."""
     folder = tempfile.gettempdir() if path is None else (os.path.dirname(os.path.abspath(path)) or ".")
-    return tempfile.mkstemp(prefix=".analyzer-study-", dir=folder)
+    name = "study-" + (os.path.basename(path) if path is not None else "stdout.csv")
+    flags = os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        scratch = os.path.join(folder, _temp_name(name))
+        try:
+            return os.open(scratch, flags, 0o600), scratch
+        except FileExistsError:  # (8 random hex digits: all but impossible)
+            continue
+    raise OutputError(path or "-", f"cannot create a scratch file in {folder}")
 
 
 #: columns with a new value on (nearly) every row: formatted value by value
